@@ -1,0 +1,1 @@
+"""Pure-JAX agents: networks, Adam, replay buffer, SAC, export and numpy inference."""
