@@ -254,3 +254,11 @@ def test_bad_grid_raises(kwargs: dict, name: str) -> None:
 def test_unknown_preset_raises() -> None:
     with pytest.raises(ValueError, match="stormy"):
         preset("stormy", 0.0, jax.random.PRNGKey(0))
+
+
+def test_jonswap_follows_the_fetch_growth_law() -> None:
+    wind, fetch = 6.0, 5_000.0  # fetch-limited: g F / U^2 = 1.4e3
+    hs = float(spectra.significant_wave_height(spectra.jonswap(K_FINE, wind, fetch), K_FINE))
+    growth_law = 1.6e-3 * np.sqrt(spectra.GRAVITY * fetch / wind**2) * wind**2 / spectra.GRAVITY
+    assert hs == pytest.approx(growth_law, rel=0.2)
+    assert hs < float(spectra.significant_wave_height(spectra.jonswap(K_FINE, wind, 50_000.0), K_FINE))

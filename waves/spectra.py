@@ -24,7 +24,7 @@ ECKV_KM = 370.0  # rad/m, wavenumber of the phase-speed minimum
 OMEGA_C_FULLY_DEVELOPED = 0.84
 OMEGA_C_RANGE = (0.84, 5.0)  # inverse wave age: fully developed .. very young sea
 
-_TINY = 1e-12
+JONSWAP_FULLY_DEVELOPED_FETCH = 2.2e4  # dimensionless g F / U10^2
 
 
 def _safe_k(k: ArrayLike) -> jnp.ndarray:
@@ -106,11 +106,13 @@ def jonswap(k: ArrayLike, wind_speed: ArrayLike, fetch: ArrayLike, gamma: ArrayL
     """Fetch-limited JONSWAP (Hasselmann et al. 1973), U10 and fetch in m.
 
     w_p = 22 (g^2 / (U10 F))^(1/3), alpha = 0.076 (U10^2 / (F g))^0.22, peak width
-    sigma = 0.07 below and 0.09 above w_p.
+    sigma = 0.07 below and 0.09 above w_p. The dimensionless fetch g F / U10^2 is capped
+    at 2.2e4, where the sea is fully developed (the X_0 of ECKV): a longer fetch adds no
+    energy, and the fetch laws extrapolated beyond it would.
     """
     k = _safe_k(k)
     u = jnp.maximum(jnp.asarray(wind_speed, jnp.float32), 1e-3)
-    fetch = jnp.maximum(jnp.asarray(fetch, jnp.float32), 1.0)
+    fetch = jnp.clip(jnp.asarray(fetch, jnp.float32), 1.0, JONSWAP_FULLY_DEVELOPED_FETCH * u**2 / GRAVITY)
     w = jnp.sqrt(GRAVITY * k)
     w_p = 22.0 * (GRAVITY**2 / (u * fetch)) ** (1.0 / 3.0)
     alpha = 0.076 * (u**2 / (fetch * GRAVITY)) ** 0.22
