@@ -1,0 +1,257 @@
+"""Mesh hydrostatics, hull damping and windage as pure jax.numpy wrenches for `xfrc_applied`.
+
+Every function here has fixed shapes and is jit/vmap/grad-safe, so the same code runs
+once per physics substep for thousands of sea states at once.
+
+Model (what is in):
+  * Hydrostatic pressure p = rho g depth on every hull triangle, where `depth` is the
+    local water-surface height above the vertex (sampled from the wave field by the
+    caller). Each triangle is clipped against the waterline (depth = 0, linear along
+    the edges) into at most two sub-triangles, and the pressure, linear over each
+    sub-triangle, is integrated *exactly* (force and first moment). In flat water this
+    is exact Archimedes buoyancy and its metacentric righting moment for the
+    polyhedral hull; in waves it is the "hydrostatic Froude-Krylov" force of the
+    undisturbed local surface.
+  * Linear + quadratic damping of the body's motion relative to the water, in the body
+    frame, scaled by how wet the hull is. It stands in for viscous drag and for the
+    radiation damping that is not modelled (see `DampingParams`).
+  * Quadratic wind drag on the above-water structure (`WindParams`).
+
+Integration with MuJoCo: recompute the wrench from the current state before EVERY
+physics step and use the semi-implicit `Euler` (or `implicitfast`) integrator. Measured
+on the hull free-rolling 5 deg without damping (tests/test_hull_hydrostatics.py): the
+roll amplitude stays at 5.00 deg over 30 s (the energy oscillates +-3 %, the
+symplectic scheme's signature at w dt = 0.055, with no drift); holding the wrench over
+4 steps (a 50 Hz update) capsizes the hull within 30 s (18.7 deg after 3 s); `RK4`
+holds `xfrc_applied` over its four stages and is unstable the same way (28 deg
+after 12 s).
+
+Left out, deliberately (all matter more for big ships than for a 2 m catamaran whose
+natural periods are well below the wave periods, but they are real):
+  * added mass (the hull accelerates water too; heave/roll/pitch periods here are those
+    of the dry mass, so they come out shorter than a tank test would give),
+  * radiation damping (waves made by the hull's own motion; only lumped into the
+    linear damping coefficients),
+  * the depth decay of the wave pressure, exp(k z) under a crest (full Froude-Krylov);
+    the pressure here is hydrostatic below the *local* surface, which overstates the
+    wave part at the keel by 1 / exp(-k T): ~14 % for a 5 m wave, ~40 % for 1.5 m,
+  * diffraction and all dynamic pressure (the hull does not disturb the waves; no
+    Bernoulli term from orbital velocities, no slamming, no planing lift).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+
+RHO_WATER = 1025.0  # sea water, kg/m^3
+RHO_AIR = 1.225  # kg/m^3
+GRAVITY = 9.81  # m/s^2
+
+
+def quat_to_mat(quat: jax.Array) -> jax.Array:
+    """Rotation matrix (3,3) of a unit quaternion in MuJoCo order (w, x, y, z); body -> world."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    return jnp.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def mesh_world(vertices: jax.Array, faces, pos: jax.Array, quat: jax.Array) -> jax.Array:
+    """World-frame triangles (T,3,3) of a body-frame mesh at pose (pos, MuJoCo quat w,x,y,z).
+
+    `faces` should be a static (numpy) index array so the gather has a fixed shape.
+    """
+    tri_body = jnp.asarray(vertices)[faces]
+    return tri_body @ quat_to_mat(quat).T + pos
+
+
+def clip_triangles(tri: jax.Array, depth: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Submerged part of each triangle as two sub-triangles with the same winding.
+
+    tri (T,3,3), depth (T,3) -> sub (T,2,3,3), sub_depth (T,2,3). A vertex is wet when
+    depth > 0; the waterline crosses an edge where the linearly interpolated depth is 0.
+    With k wet vertices: k=0 gives two degenerate (zero-area) triangles, k=1 one
+    triangle, k=2 the wet quadrilateral split in two, k=3 the whole triangle. The
+    vertex order is first rotated cyclically (which keeps the outward normal) so that
+    the wet vertex (k=1) or the vertex after the dry one (k=2) comes first.
+    """
+    wet = depth > 0.0
+    n_wet = wet.sum(-1)
+    first_wet = jnp.argmax(wet, axis=-1)
+    first_dry = jnp.argmax(~wet, axis=-1)
+    shift = jnp.where(n_wet == 1, first_wet, jnp.where(n_wet == 2, (first_dry + 1) % 3, 0))
+    order = (shift[:, None] + jnp.arange(3)) % 3
+    v = jnp.take_along_axis(tri, order[..., None], axis=1)
+    d = jnp.take_along_axis(depth, order, axis=1)
+    a, b, c = v[:, 0], v[:, 1], v[:, 2]
+    da, db, dc = d[:, 0], d[:, 1], d[:, 2]
+
+    def cut(p, q, dp, dq):
+        # Waterline point on edge p->q (p wet, q dry in the branches that use it). The
+        # guarded denominator keeps unused branches finite, so gradients stay NaN-free;
+        # when den <= 1e-12 the wet depth is below 1e-12 m and the error is negligible.
+        den = dp - dq
+        t = jnp.clip(dp / jnp.where(den > 1e-12, den, 1.0), 0.0, 1.0)
+        return p + t[:, None] * (q - p)
+
+    zero = jnp.zeros_like(da)
+    degenerate = (jnp.stack([a, a, a], 1), jnp.stack([zero, zero, zero], 1))
+    one_wet = (jnp.stack([a, cut(a, b, da, db), cut(a, c, da, dc)], 1), jnp.stack([da, zero, zero], 1))
+    p_bc, p_ca = cut(b, c, db, dc), cut(a, c, da, dc)
+    two_wet_1 = (jnp.stack([a, b, p_bc], 1), jnp.stack([da, db, zero], 1))
+    two_wet_2 = (jnp.stack([a, p_bc, p_ca], 1), jnp.stack([da, zero, zero], 1))
+    all_wet = (v, d)
+
+    def pick(*cases):
+        k = n_wet
+        out_v = jnp.select([k[:, None, None] == i for i in range(4)], [cv for cv, _ in cases])
+        out_d = jnp.select([k[:, None] == i for i in range(4)], [cd for _, cd in cases])
+        return out_v, out_d
+
+    s1v, s1d = pick(degenerate, one_wet, two_wet_1, all_wet)
+    s2v, s2d = pick(degenerate, degenerate, two_wet_2, degenerate)
+    return jnp.stack([s1v, s2v], 1), jnp.stack([s1d, s2d], 1)
+
+
+def area_vectors(tri: jax.Array) -> jax.Array:
+    """Area times outward unit normal, (...,3), of triangles (...,3,3) wound counter-clockwise."""
+    return 0.5 * jnp.cross(tri[..., 1, :] - tri[..., 0, :], tri[..., 2, :] - tri[..., 0, :])
+
+
+def hydrostatic_wrench(
+    tri_world: jax.Array,
+    depth: jax.Array,
+    com_world: jax.Array,
+    rho: float = RHO_WATER,
+    g: float = GRAVITY,
+) -> tuple[jax.Array, jax.Array]:
+    """Hydrostatic force (3,) and torque about the centre of mass (3,), world frame.
+
+    tri_world (T,3,3): outward-wound hull triangles; depth (T,3): water-surface height
+    above each vertex (positive = submerged), e.g. surface_height(x, y) - z.
+    Per submerged sub-triangle with area vector S = A n and depth linear over it:
+      force  = -rho g (integral of depth dA) n      = -rho g S mean(d)
+      torque = -rho g (integral of (x - c) depth dA) x n
+             = -rho g (1/12) (sum_i x_i sum_j d_j + sum_i d_i x_i) x S,   x relative to c,
+    both exact. The torque is about `com_world` because `xfrc_applied` applies its
+    torque about the body's centre of mass.
+    """
+    sub, sub_d = clip_triangles(tri_world, depth)
+    x = sub - com_world
+    s = area_vectors(x)
+    d_sum = sub_d.sum(-1)
+    force = -rho * g * jnp.sum(s * (d_sum / 3.0)[..., None], axis=(0, 1))
+    moment = (x.sum(-2) * d_sum[..., None] + jnp.sum(sub_d[..., None] * x, axis=-2)) / 12.0
+    torque = -rho * g * jnp.sum(jnp.cross(moment, s), axis=(0, 1))
+    return force, torque
+
+
+@dataclass(frozen=True)
+class DampingParams:
+    """Body-frame hull damping: F_i = -(lin_i + quad_i |v_i|) v_i for (surge, sway, heave, roll, pitch, yaw).
+
+    Units: N s/m and N s^2/m^2 (translation), N m s/rad and N m s^2/rad^2 (rotation).
+    Sized for the default `HullParams` (75 kg; demihulls 0.92 m apart, waterline
+    ~1.9 m x 0.22 m each, A_wp 0.82 m^2, draft 0.12 m, GM_T 2.2 m, GM_L 2.4 m):
+      * linear heave/roll/pitch stand in for radiation damping, which is not modelled:
+        ~20 % of critical in heave (2 m w_n = 2 * 75 * 10.5 ~ 1580 -> 300) and
+        ~12-14 % in roll and pitch (critical 2 sqrt(m g GM I) ~ 290 and ~360 N m s ->
+        35, 50). Small hulls radiate strongly near their natural frequency; without
+        this the dry-mass model rings for tens of cycles after every wave group;
+      * quadratic terms are cross-flow drag 0.5 rho Cd A with Cd ~ 1: heave on the
+        waterplane (0.5 * 1025 * 0.82 ~ 420), sway on the underwater lateral area of
+        both hulls (~0.38 m^2 -> 200), surge on the frontal area with Cd ~ 0.3 plus
+        skin friction on ~1.45 m^2 wetted (~12); roll, pitch and yaw integrate the same
+        strip drag along the hull (velocity = rate x lever arm, moment ~ lever^3):
+        roll 2 * 0.46^3 * 0.5 rho (A_wp / 2) ~ 40, pitch ~85, yaw ~50;
+      * linear surge/sway/yaw are small (laminar skin friction at low speed) so that
+        the position-hold controller sees a realistic, lightly damped plant.
+    All terms are multiplied by the wet fraction (0 = out of the water, 1 = floating at
+    rest), so a hull lifted clear of the water is undamped.
+    """
+
+    linear: tuple[float, float, float, float, float, float] = (10.0, 40.0, 300.0, 35.0, 50.0, 10.0)
+    quadratic: tuple[float, float, float, float, float, float] = (12.0, 200.0, 420.0, 40.0, 85.0, 50.0)
+    max_wet_fraction: float = 1.5  # cap: a hull pushed under does not get unbounded damping
+
+
+def damping_wrench(
+    lin_vel: jax.Array,
+    ang_vel: jax.Array,
+    quat: jax.Array,
+    wet_fraction: jax.Array,
+    params: DampingParams = DampingParams(),
+    water_vel: jax.Array | None = None,
+) -> tuple[jax.Array, jax.Array]:
+    """Damping force (3,) and torque (3,) in the world frame, for `xfrc_applied`.
+
+    lin_vel, ang_vel: the body's CoM linear and angular velocity in the WORLD frame
+    (MuJoCo's free joint stores qvel[3:6] in the body frame: pass R @ qvel[3:6]).
+    wet_fraction: submerged volume over the resting one, e.g. buoyancy_z / (m g); it is
+    clipped to [0, params.max_wet_fraction], so a dry hull feels no damping.
+    water_vel: velocity of the water at the hull (world; currents or wave orbital
+    motion), zero if omitted.
+    """
+    rot = quat_to_mat(quat)
+    rel = lin_vel if water_vel is None else lin_vel - water_vel
+    v = jnp.concatenate([rot.T @ rel, rot.T @ ang_vel])
+    lin = jnp.asarray(params.linear, dtype=v.dtype)
+    quad = jnp.asarray(params.quadratic, dtype=v.dtype)
+    scale = jnp.clip(wet_fraction, 0.0, params.max_wet_fraction)
+    f_body = -scale * (lin + quad * jnp.abs(v)) * v
+    return rot @ f_body[:3], rot @ f_body[3:]
+
+
+@dataclass(frozen=True)
+class WindParams:
+    """Quadratic wind drag of the above-water structure, F = 0.5 rho_air Cd A |v| v per body axis.
+
+    Areas for the default vessel (freeboard ~0.23 m, Nest ~0.6 m wide x ~0.3 m tall on
+    deck, cross-deck edge ~5 cm):
+      frontal (body x): two hull bows 2*0.28*0.23 + deck edge 1.2*0.05 + Nest 0.18 +
+        mast/electronics 0.05 ~ 0.42 m^2;
+      lateral (body y): windward hull side 1.9*0.23, half of the lee hull (shielded),
+        deck edge 2.0*0.05, Nest 0.18 ~ 0.94 m^2.
+    Cd = 1.0 (bluff bodies). The centre of effort sits ~0.15 m above the CoM. The wind
+    is given at the reference height of the sea state (U10); `height_factor` is the log
+    profile U(z)/U10 = ln(z/z0)/ln(10/z0) at the structure's mean height z ~ 0.5 m over
+    open sea (z0 = 2e-4 m): 0.72.
+    """
+
+    cd: float = 1.0
+    area_frontal: float = 0.42  # m^2, projected on the body y-z plane
+    area_lateral: float = 0.94  # m^2, projected on the body x-z plane
+    centre_of_effort: tuple[float, float, float] = (0.0, 0.0, 0.15)  # body frame, from the CoM
+    height_factor: float = 0.72
+    rho_air: float = RHO_AIR
+
+
+def wind_wrench(
+    wind_xy: jax.Array,
+    lin_vel: jax.Array,
+    quat: jax.Array,
+    params: WindParams = WindParams(),
+) -> tuple[jax.Array, jax.Array]:
+    """Wind force (3,) and torque about the CoM (3,), world frame.
+
+    wind_xy (2,): mean wind velocity at the reference height (U10), world x-y, m/s;
+    lin_vel (3,): the body's CoM velocity, world frame. The apparent wind is the
+    profile-corrected wind minus the body's horizontal velocity, resolved on the body
+    x and y axes (areas as in `WindParams`); its body-z part is ignored.
+    """
+    rot = quat_to_mat(quat)
+    wind = jnp.concatenate([params.height_factor * wind_xy, jnp.zeros(1, wind_xy.dtype)])
+    rel = wind - lin_vel * jnp.array([1.0, 1.0, 0.0], lin_vel.dtype)
+    v_b = (rot.T @ rel) * jnp.array([1.0, 1.0, 0.0], rel.dtype)
+    speed = jnp.sqrt(jnp.sum(v_b**2) + 1e-12)  # smooth at zero wind for grad
+    area = jnp.array([params.area_frontal, params.area_lateral, 0.0], v_b.dtype)
+    f_world = rot @ (0.5 * params.rho_air * params.cd * area * speed * v_b)
+    lever = rot @ jnp.asarray(params.centre_of_effort, f_world.dtype)
+    return f_world, jnp.cross(lever, f_world)
