@@ -46,21 +46,11 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
+from nest_mjx.rotations import quat_to_mat
+
 RHO_WATER = 1025.0  # sea water, kg/m^3
 RHO_AIR = 1.225  # kg/m^3
 GRAVITY = 9.81  # m/s^2
-
-
-def quat_to_mat(quat: jax.Array) -> jax.Array:
-    """Rotation matrix (3,3) of a unit quaternion in MuJoCo order (w, x, y, z); body -> world."""
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    return jnp.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def mesh_world(vertices: jax.Array, faces, pos: jax.Array, quat: jax.Array) -> jax.Array:

@@ -55,12 +55,24 @@ def quat_from_rpy(roll: Array, pitch: Array, yaw: Array) -> Array:
     ])
 
 
+def mat_from_rpy(roll: Array, pitch: Array, yaw: Array) -> Array:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) as a (3, 3) matrix."""
+    cr, sr = jnp.cos(roll), jnp.sin(roll)
+    cp, sp = jnp.cos(pitch), jnp.sin(pitch)
+    cy, sy = jnp.cos(yaw), jnp.sin(yaw)
+    return jnp.stack([
+        jnp.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr]),
+        jnp.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr]),
+        jnp.stack([-sp, cp * sr, cp * cr]),
+    ])
+
+
 def rpy_from_mat(r: Array) -> Array:
-    """(roll, pitch, yaw) of a rotation matrix; pitch in [-pi/2, pi/2]."""
-    roll = jnp.arctan2(r[2, 1], r[2, 2])
-    pitch = jnp.arcsin(jnp.clip(-r[2, 0], -1.0, 1.0))
-    yaw = jnp.arctan2(r[1, 0], r[0, 0])
-    return jnp.stack([roll, pitch, yaw])
+    """(roll, pitch, yaw) of a (..., 3, 3) rotation matrix; pitch in [-pi/2, pi/2]."""
+    roll = jnp.arctan2(r[..., 2, 1], r[..., 2, 2])
+    pitch = jnp.arcsin(jnp.clip(-r[..., 2, 0], -1.0, 1.0))
+    yaw = jnp.arctan2(r[..., 1, 0], r[..., 0, 0])
+    return jnp.stack([roll, pitch, yaw], axis=-1)
 
 
 def rpy_from_quat(q: Array) -> Array:
