@@ -194,10 +194,11 @@ def dispersion_cycles(grid: WaveGrid, kmag: jax.Array) -> jax.Array:
     return jnp.round(jnp.sqrt(GRAVITY * kmag) * grid.repeat_period_s / (2.0 * jnp.pi))
 
 
-def field_at(grid: WaveGrid, spectrum: WaveSpectrum, t: jax.Array) -> WaveField:
+def field_at(grid: WaveGrid, spectrum: WaveSpectrum, t: jax.Array, slopes: bool = True) -> WaveField:
     """Heights, slopes (and displacements when choppy) of every sea state at time t (s).
 
-    `t` is a scalar or (B,); it is wrapped into the repeat period first.
+    `t` is a scalar or (B,); it is wrapped into the repeat period first. `slopes=False`
+    transforms the height channel alone (a third of the work): what hydrostatics needs.
     """
     n = grid.n
     kx, ky, kmag, valid = _wavevectors(n, spectrum.tile, half=True)
@@ -206,8 +207,8 @@ def field_at(grid: WaveGrid, spectrum: WaveSpectrum, t: jax.Array) -> WaveField:
     frac = jnp.mod(cycles * (t / grid.repeat_period_s)[:, None, None], 1.0)
     rotor = jnp.exp(-2j * jnp.pi * frac)
     h = spectrum.h0 * rotor + spectrum.h0_neg_conj * jnp.conj(rotor)
-    spectra = [h, 1j * kx * h, 1j * ky * h]
-    if grid.choppiness > 0.0:
+    spectra = [h, 1j * kx * h, 1j * ky * h] if slopes else [h]
+    if slopes and grid.choppiness > 0.0:
         inv_k = jnp.where(valid, 1.0 / jnp.maximum(kmag, 1e-6), 0.0)
         spectra += [-1j * grid.choppiness * kx * inv_k * h, -1j * grid.choppiness * ky * inv_k * h]
     stacked = jnp.stack(spectra, axis=1)

@@ -38,16 +38,20 @@ def _bilinear(channels: jax.Array, cell: jax.Array, xy: jax.Array) -> jax.Array:
     )
 
 
+def _undisplaced(channels: jax.Array, cell: jax.Array, xy: jax.Array) -> jax.Array:
+    """The undisplaced grid point x0 whose choppy surface point lies over xy."""
+    if channels.shape[0] <= DISP_X:
+        return xy
+    disp = channels[jnp.array([DISP_X, DISP_Y])]
+    x0 = xy
+    for _ in range(CHOPPY_ITERATIONS):
+        x0 = xy - _bilinear(disp, cell, x0)
+    return x0
+
+
 def _sample_one(channels: jax.Array, tile: jax.Array, xy: jax.Array) -> tuple[jax.Array, jax.Array]:
-    n = channels.shape[-1]
-    cell = tile / n
-    if channels.shape[0] > DISP_X:
-        disp = channels[jnp.array([DISP_X, DISP_Y])]
-        x0 = xy
-        for _ in range(CHOPPY_ITERATIONS):
-            x0 = xy - _bilinear(disp, cell, x0)
-        xy = x0
-    values = _bilinear(channels[: SLOPE_Y + 1], cell, xy)
+    cell = tile / channels.shape[-1]
+    values = _bilinear(channels[: SLOPE_Y + 1], cell, _undisplaced(channels, cell, xy))
     height = values[:, HEIGHT]
     normal = jnp.stack([-values[:, SLOPE_X], -values[:, SLOPE_Y], jnp.ones_like(height)], axis=-1)
     return height, normal / jnp.linalg.norm(normal, axis=-1, keepdims=True)
@@ -61,4 +65,14 @@ def sample_surface(field: WaveField, points: jax.Array) -> tuple[jax.Array, jax.
     return jax.vmap(_sample_one)(field.channels, field.tile, points[..., :2])
 
 
-__all__ = ["CHOPPY_ITERATIONS", "sample_surface"]
+def sample_height(field: WaveField, points: jax.Array) -> jax.Array:
+    """Surface height (B, P) under world points (B, P, 2 or 3); works on height-only fields."""
+
+    def one(channels: jax.Array, tile: jax.Array, xy: jax.Array) -> jax.Array:
+        cell = tile / channels.shape[-1]
+        return _bilinear(channels[HEIGHT : HEIGHT + 1], cell, _undisplaced(channels, cell, xy))[:, 0]
+
+    return jax.vmap(one)(field.channels, field.tile, points[..., :2])
+
+
+__all__ = ["CHOPPY_ITERATIONS", "sample_height", "sample_surface"]

@@ -1,0 +1,195 @@
+"""Evaluation bookkeeping around `run_trials`: which trials to run, per-trial records, sea-state summaries, tables, JSON.
+
+Pure numpy. A trial whose physics went non-finite keeps its row (its metrics become nan
+here, null in JSON, `n/f` in tables) and is left out of every mean; the summary counts them.
+Ours and the paper's values sit side by side as `ours (paper)`; the UAV columns (center
+distance, time) are `—` for ours until the lander exists.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from nest_mjx.metrics import efficacy_pct, sea_state_masks, summarise_by_sea_state
+from nest_mjx.paper import SEA_STATES, PaperTrial, paper_trials
+
+METRICS: tuple[str, ...] = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct")
+UAV_METRICS: tuple[str, ...] = ("center_distance_m", "time_s")
+# Our column -> (the paper's field, table header, decimals as printed in the paper).
+_COLUMNS: dict[str, tuple[str, str, int]] = {
+    "mean_deck_tilt_deg": ("mean_platform_tilt_deg", "Platform tilt (deg)", 3),
+    "mean_nest_tilt_deg": ("mean_nest_tilt_deg", "Nest tilt (deg)", 3),
+    "efficacy_pct": ("efficacy_pct", "Efficacy (%)", 2),
+    "below_1deg_pct": ("below_1deg_pct", "Below 1 deg (%)", 2),
+    "center_distance_m": ("center_distance_m", "Center dist (m)", 3),
+    "time_s": ("time_s", "Time (s)", 2),
+}
+DIRECTION_RANGE_DEG: tuple[float, float] = (0.0, 90.0)
+
+
+@dataclass(frozen=True)
+class TrialPlan:
+    """The trials of one evaluation, each a (T,) array: 1-based trial number, U10 (m/s), direction (deg), seed."""
+
+    trial: np.ndarray
+    wind_speed: np.ndarray
+    wind_direction_deg: np.ndarray
+    seeds: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.trial.size)
+
+
+def paper_plan(base_seed: int) -> TrialPlan:
+    """The paper's 15 conditions; trial i (0-based) gets seed base_seed + i, the same for every controller."""
+    rows = paper_trials()
+    return TrialPlan(
+        trial=np.array([r.trial for r in rows]),
+        wind_speed=np.array([r.wind_speed for r in rows]),
+        wind_direction_deg=np.array([r.wind_direction_deg for r in rows]),
+        seeds=base_seed + np.arange(len(rows)),
+    )
+
+
+def random_plan(per_sea_state: int, base_seed: int) -> TrialPlan:
+    """`per_sea_state` trials at each of calm/moderate/rough, directions uniform in [0, 90] deg, distinct seeds.
+
+    Directions come from `numpy.random.default_rng(base_seed)`, so every controller sees the same seas.
+    """
+    count = per_sea_state * len(SEA_STATES)
+    return TrialPlan(
+        trial=np.arange(1, count + 1),
+        wind_speed=np.repeat(np.array(list(SEA_STATES.values())), per_sea_state),
+        wind_direction_deg=np.random.default_rng(base_seed).uniform(*DIRECTION_RANGE_DEG, size=count),
+        seeds=base_seed + np.arange(count),
+    )
+
+
+def trial_metrics(results: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Per-trial metric columns (float64, efficacy computed from the mean tilts; nan where non-finite) and that mask."""
+    nonfinite = np.asarray(results["nonfinite"], dtype=bool)
+    deck = np.asarray(results["mean_deck_tilt_deg"], dtype=np.float64)
+    nest = np.asarray(results["mean_nest_tilt_deg"], dtype=np.float64)
+    columns = {
+        "mean_deck_tilt_deg": deck,
+        "mean_nest_tilt_deg": nest,
+        "efficacy_pct": efficacy_pct(deck, nest),
+        "below_1deg_pct": np.asarray(results["below_1deg_pct"], dtype=np.float64),
+    }
+    return {name: np.where(nonfinite, np.nan, v) for name, v in columns.items()}, nonfinite
+
+
+def trial_records(
+    plan: TrialPlan, metrics: Mapping[str, np.ndarray], controller: str, duration_s: float
+) -> list[dict[str, object]]:
+    """One JSON-ready dict per trial (`duration_s` = the scored window; UAV fields None until the lander exists)."""
+    return [
+        {
+            "trial": int(plan.trial[i]),
+            "wind_speed": float(plan.wind_speed[i]),
+            "wind_direction_deg": float(plan.wind_direction_deg[i]),
+            "controller": controller,
+            "duration_s": float(duration_s),
+            **{name: float(metrics[name][i]) for name in METRICS},
+            **{name: None for name in UAV_METRICS},
+            "landed": None,
+        }
+        for i in range(len(plan))
+    ]
+
+
+def sea_state_summary(plan: TrialPlan, metrics: Mapping[str, np.ndarray], nonfinite: np.ndarray) -> dict[str, object]:
+    """Per sea state: trial counts and each metric's mean and 95 % CI half width over its finite trials."""
+    masks = sea_state_masks(plan.wind_speed, SEA_STATES)
+    stats = summarise_by_sea_state(metrics, {name: m & ~nonfinite for name, m in masks.items()})
+    return {
+        "nonfinite_trials": int(nonfinite.sum()),
+        "sea_states": {
+            name: {
+                "wind_speed": SEA_STATES[name],
+                "trials": int(mask.sum()),
+                "nonfinite_trials": int((mask & nonfinite).sum()),
+                **{m: {"mean": mean, "ci95_half_width": hw} for m, (mean, hw) in stats[name].items()},
+            }
+            for name, mask in masks.items()
+        },
+    }
+
+
+def paper_sea_state_means() -> dict[str, dict[str, float]]:
+    """The paper's per-sea-state means, keyed by our column names (`mean_deck_tilt_deg` = its platform tilt)."""
+    rows = paper_trials()
+    masks = sea_state_masks(np.array([r.wind_speed for r in rows]), SEA_STATES)
+    return {
+        name: {col: float(np.mean([getattr(r, field) for r in rows], where=mask)) for col, (field, _, _) in _COLUMNS.items()}
+        for name, mask in masks.items()
+    }
+
+
+def _number(value: float | None, decimals: int) -> str:
+    if value is None:
+        return "—"
+    return f"{value:.{decimals}f}" if math.isfinite(value) else "n/f"
+
+
+def _cell(ours: float | None, paper: float, decimals: int, half_width: float = math.nan) -> str:
+    spread = f" ± {half_width:.{decimals}f}" if math.isfinite(half_width) else ""
+    return f"{_number(ours, decimals)}{spread} ({paper:.{decimals}f})"
+
+
+def _render(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max([len(h), *(len(r[j]) for r in rows)]) for j, h in enumerate(header)]
+    lines = [header, ["-" * w for w in widths], *rows]
+    return "\n".join("  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in lines)
+
+
+def format_trial_table(records: Sequence[Mapping[str, object]], paper: Sequence[PaperTrial]) -> str:
+    """The paper's Table 1 layout, every cell `ours (paper)`; records and paper rows in the same trial order."""
+    if len(records) != len(paper):
+        raise ValueError(f"{len(records)} records for {len(paper)} paper trials")
+    header = ["Trial", "Wind (m/s)", "Dir (deg)", *(h for _, h, _ in _COLUMNS.values())]
+    rows = [
+        [
+            str(rec["trial"]),
+            f"{rec['wind_speed']:.1f}",
+            f"{rec['wind_direction_deg']:.1f}",
+            *(_cell(rec[col], getattr(p, field), dec) for col, (field, _, dec) in _COLUMNS.items()),
+        ]
+        for rec, p in zip(records, paper, strict=True)
+    ]
+    return _render(header, rows)
+
+
+def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str, Mapping[str, float]]) -> str:
+    """Per sea state `mean ± CI half width (paper's mean)` for every column; `—` for the UAV columns."""
+    header = ["Sea state", "Wind (m/s)", "Trials", *(h for _, h, _ in _COLUMNS.values())]
+    rows = []
+    for name, s in summary["sea_states"].items():
+        trials = f"{s['trials']}" + (f" ({s['nonfinite_trials']} n/f)" if s["nonfinite_trials"] else "")
+        cells = [
+            _cell(s[col]["mean"], paper_means[name][col], dec, s[col]["ci95_half_width"]) if col in METRICS
+            else _cell(None, paper_means[name][col], dec)
+            for col, (_, _, dec) in _COLUMNS.items()
+        ]
+        rows.append([name, f"{s['wind_speed']:.1f}", trials, *cells])
+    return _render(header, rows)
+
+
+def _jsonable(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Mapping):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def to_json(records: Sequence[Mapping[str, object]], summary: Mapping[str, object]) -> str:
+    """`{"trials": [...], "summary": {...}}` as strict JSON (nan and inf become null)."""
+    return json.dumps(_jsonable({"trials": list(records), "summary": summary}), indent=2, allow_nan=False)

@@ -1,0 +1,106 @@
+"""Stabiliser trials: many sea states in parallel, a warm-up then a scored window, ground-truth tilt metrics.
+
+A trial is one sea state (wind speed, direction, seed: the seed fixes the wave phases
+and the sensor noise, so every controller meets the same seas) run for `warmup_s`
+(not scored: the vessel settles into the waves from its still-water start) and then
+`scored_s`, over which the mean deck tilt, mean Nest tilt and the share of time the
+Nest is below 1 deg are taken from ground truth (never from the sensors).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from nest_mjx.simulator import Simulator
+from nest_mjx.stabilisers import Stabiliser, baseline, observe
+from waves import SeaState
+
+CONTROLLERS = ("locked", "pid", "feedforward")
+
+
+@functools.lru_cache(maxsize=1)
+def default_simulator() -> Simulator:
+    """The simulator with default settings, built once per process."""
+    return Simulator()
+
+
+def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np.ndarray) -> SeaState:
+    """Fully developed ECKV sea states whose wave phases come from the given integer seeds."""
+    wind = np.asarray(wind_speed, np.float32)
+    return SeaState(
+        wind_speed=jnp.asarray(wind),
+        wind_direction=jnp.deg2rad(jnp.asarray(wind_direction_deg, jnp.float32)),
+        omega_c=jnp.full(wind.shape, 0.84, jnp.float32),
+        key=jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.uint32)),
+    )
+
+
+def rollout_metrics(
+    sim: Simulator, stabiliser: Stabiliser, memory: Any, sea: SeaState, warmup_steps: int, scored_steps: int
+) -> dict[str, jax.Array]:
+    """Run every trial; per-trial mean tilts (rad), below-1-deg fraction, non-finite flag."""
+    batch = sea.wind_speed.shape[0]
+    state = sim.reset(jax.random.PRNGKey(0), sea)  # sensor noise: the same for every controller
+    memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
+    one_deg = jnp.deg2rad(1.0)
+
+    def body(carry, i):
+        state, memory, sums = carry
+        command, memory = jax.vmap(stabiliser)(observe(sim, state), memory)
+        state = sim.step(state, command)
+        deck, nest = jax.vmap(sim.tilts)(state)
+        bad = sums["nonfinite"] | state.nonfinite
+        scored = (i >= warmup_steps) & ~bad
+        add = lambda x: jnp.where(scored, x, 0.0)  # noqa: E731
+        sums = {
+            "deck": sums["deck"] + add(deck),
+            "nest": sums["nest"] + add(nest),
+            "below": sums["below"] + add((nest < one_deg).astype(jnp.float32)),
+            "nonfinite": bad,
+        }
+        return (state, memory, sums), None
+
+    zeros = jnp.zeros(batch, jnp.float32)
+    sums = {"deck": zeros, "nest": zeros, "below": zeros, "nonfinite": jnp.zeros(batch, bool)}
+    (_, _, sums), _ = jax.lax.scan(body, (state, memory, sums), jnp.arange(warmup_steps + scored_steps))
+    return {
+        "mean_deck_tilt": sums["deck"] / scored_steps,
+        "mean_nest_tilt": sums["nest"] / scored_steps,
+        "below_1deg": sums["below"] / scored_steps,
+        "nonfinite": sums["nonfinite"],
+    }
+
+
+def run_trials(
+    controller: str,
+    wind_speed: np.ndarray,
+    wind_direction_deg: np.ndarray,
+    seeds: np.ndarray,
+    warmup_s: float = 20.0,
+    scored_s: float = 60.0,
+) -> dict[str, np.ndarray]:
+    """Run all trials in parallel with a named controller; per-trial numpy arrays.
+
+    Keys: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite.
+    """
+    sim = default_simulator()
+    stabiliser, memory = baseline(controller, sim)
+    dt = sim.config.control_dt
+    run = jax.jit(rollout_metrics, static_argnums=(0, 1, 4, 5))
+    out = run(sim, stabiliser, memory, sea_states(wind_speed, wind_direction_deg, seeds), round(warmup_s / dt), round(scored_s / dt))
+    nonfinite = np.asarray(out["nonfinite"])
+    nan_if_bad = lambda x: np.where(nonfinite, np.nan, np.asarray(x, np.float64))  # noqa: E731
+    return {
+        "mean_deck_tilt_deg": nan_if_bad(np.degrees(out["mean_deck_tilt"])),
+        "mean_nest_tilt_deg": nan_if_bad(np.degrees(out["mean_nest_tilt"])),
+        "below_1deg_pct": nan_if_bad(100.0 * out["below_1deg"]),
+        "nonfinite": nonfinite,
+    }
+
+
+__all__ = ["CONTROLLERS", "default_simulator", "rollout_metrics", "run_trials", "sea_states"]
