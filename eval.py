@@ -1,14 +1,132 @@
-"""Evaluate stabilisers on the paper's trials: `python eval.py --controller ... --trials paper`."""
+"""Evaluate a Nest stabiliser on the paper's 15 trials or on N random trials per sea state.
+
+    python eval.py --controller locked|pid|feedforward --trials paper|N [--json FILE]
+                   [--seed S] [--warmup S] [--duration S]
+
+`--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
+controller) and prints its Table 1 with the paper's values beside ours, then per-sea-state
+means. `--trials N` runs N trials per sea state (directions uniform in [0, 90] deg) in one
+parallel call and prints per-sea-state means with 95 % confidence intervals. Bad input
+exits with status 2 and one `eval.py: ...` line on stderr, before anything slow is imported.
+"""
 
 from __future__ import annotations
 
+import argparse
+import math
+import os
 import sys
+import time
+from typing import NoReturn
+
+from nest_mjx import report
+from nest_mjx.paper import SEA_STATES, paper_trials
+
+CONTROLLERS = ("locked", "pid", "feedforward")  # checked again against nest_mjx.trials.CONTROLLERS once loaded
+MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
+MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan
 
 
-def main() -> int:
-    """Entry point; the evaluator needs the vessel simulator, which is not built yet."""
-    print("eval.py: the evaluator does not exist yet (it needs the vessel and Nest simulator).", file=sys.stderr)
-    return 1
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line, `eval.py: <message>`, with exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message} (see --help)\n")
+
+
+def _trials_spec(text: str) -> str | int:
+    if text == "paper":
+        return text
+    try:
+        count = int(text)
+    except ValueError:
+        count = 0
+    if not 0 < count <= MAX_PER_SEA_STATE:
+        raise argparse.ArgumentTypeError(
+            f"expected 'paper' or a number of trials per sea state in [1, {MAX_PER_SEA_STATE}], got {text!r}")
+    return count
+
+
+def _seconds(text: str, *, allow_zero: bool) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        bound = "a non-negative" if allow_zero else "a positive"
+        raise argparse.ArgumentTypeError(f"expected {bound} number of seconds, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, {MAX_SEED}], got {text!r}")
+    return value
+
+
+def _json_path(text: str) -> str:
+    folder = os.path.dirname(os.path.abspath(text))
+    if not os.path.isdir(folder):
+        raise argparse.ArgumentTypeError(f"directory {folder!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise argparse.ArgumentTypeError(f"directory {folder!r} is not writable")
+    if os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is a directory")
+    return text
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="eval.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--controller", required=True, choices=CONTROLLERS, help="stabiliser to evaluate")
+    parser.add_argument("--trials", type=_trials_spec, default="paper", help="'paper' (15 trials) or N per sea state")
+    parser.add_argument("--json", type=_json_path, metavar="FILE", help="also write per-trial results and the summary")
+    parser.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
+    parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=20.0, metavar="S",
+                        help="unscored settling time per trial, s (default 20)")
+    parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), default=60.0, metavar="S",
+                        help="scored time per trial, s (default 60)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, validate, run every trial in one `run_trials` call, print the report; exit status."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    count = len(paper_trials()) if args.trials == "paper" else args.trials * len(SEA_STATES)
+    if args.seed + count - 1 > MAX_SEED:
+        parser.error(f"--seed {args.seed} + {count} trials exceeds the largest seed {MAX_SEED}")
+    plan = report.paper_plan(args.seed) if args.trials == "paper" else report.random_plan(args.trials, args.seed)
+
+    start = time.perf_counter()
+    from nest_mjx import trials  # slow (jax, MuJoCo): only after the input is known to be good
+
+    if args.controller not in trials.CONTROLLERS:
+        parser.error(f"controller {args.controller!r} is not in nest_mjx.trials.CONTROLLERS {trials.CONTROLLERS}")
+    results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
+                                warmup_s=args.warmup, scored_s=args.duration)
+    wall_s = time.perf_counter() - start
+
+    metrics, nonfinite = report.trial_metrics(results)
+    records = report.trial_records(plan, metrics, args.controller, args.duration)
+    summary = report.sea_state_summary(plan, metrics, nonfinite)
+    spec = "the paper's 15 conditions" if args.trials == "paper" else f"{args.trials} random per sea state"
+    print(f"controller {args.controller}: {len(plan)} trials ({spec}), seeds {plan.seeds[0]}..{plan.seeds[-1]}, "
+          f"warmup {args.warmup:g} s, scored {args.duration:g} s; cells are ours (paper)\n")
+    if args.trials == "paper":
+        print(report.format_trial_table(records, paper_trials()) + "\n")
+    print(report.format_summary_table(summary, report.paper_sea_state_means()))
+    if summary["nonfinite_trials"]:
+        print(f"\nn/f: the physics went non-finite in {summary['nonfinite_trials']} trial(s); left out of the means")
+    print(f"\nwall time: {wall_s:.1f} s for {len(plan)} trials in one parallel run (import and compilation included)")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            f.write(report.to_json(records, summary) + "\n")
+        print(f"wrote {args.json}")
+    return 0
 
 
 if __name__ == "__main__":

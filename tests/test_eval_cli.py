@@ -1,0 +1,234 @@
+"""eval.py and its bookkeeping: bad input, the paper's table, metrics, CI, seeds and JSON, with a fake simulator."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import nest_mjx
+from nest_mjx.metrics import efficacy_pct, summarise, t_quantile
+from nest_mjx.paper import SEA_STATES, paper_trials
+
+ROOT = Path(__file__).resolve().parent.parent
+TRIAL_KEYS = {
+    "trial", "wind_speed", "wind_direction_deg", "controller", "duration_s", "mean_deck_tilt_deg",
+    "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct", "center_distance_m", "time_s", "landed",
+}
+METRICS = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct")
+
+
+@pytest.fixture(scope="module")
+def eval_cli() -> types.ModuleType:
+    spec = importlib.util.spec_from_file_location("eval_cli", ROOT / "eval.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture
+def fake_trials(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
+    """A stand-in `nest_mjx.trials`: deterministic metrics from the conditions, every call recorded."""
+    fake = types.ModuleType("nest_mjx.trials")
+    fake.CONTROLLERS = ("locked", "pid", "feedforward")
+    fake.calls = []
+    fake.nonfinite_index = None
+
+    def run_trials(controller, wind_speed, wind_direction_deg, seeds, warmup_s=20.0, scored_s=60.0):
+        fake.calls.append(dict(controller=controller, wind_speed=np.array(wind_speed), seeds=np.array(seeds),
+                               wind_direction_deg=np.array(wind_direction_deg), warmup_s=warmup_s, scored_s=scored_s))
+        deck = 0.5 + 0.4 * wind_speed + 0.01 * wind_direction_deg + 0.001 * (seeds % 7)
+        nest = deck * (0.1 + 0.01 * (seeds % 5))
+        below = 100.0 - wind_speed - 0.01 * wind_direction_deg
+        nonfinite = np.zeros(len(seeds), dtype=bool)
+        if fake.nonfinite_index is not None:
+            nonfinite[fake.nonfinite_index] = True
+            deck[fake.nonfinite_index] = np.nan
+        return {"mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest, "below_1deg_pct": below, "nonfinite": nonfinite}
+
+    fake.run_trials = run_trials
+    monkeypatch.setitem(sys.modules, "nest_mjx.trials", fake)
+    monkeypatch.setattr(nest_mjx, "trials", fake, raising=False)
+    return fake
+
+
+def _run_json(eval_cli: types.ModuleType, tmp_path: Path, *args: str) -> dict:
+    out = tmp_path / "out.json"
+    assert eval_cli.main([*args, "--json", str(out)]) == 0
+    return json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
+
+
+def _bad_inputs(tmp_path: Path) -> list[list[str]]:
+    (tmp_path / "a_file").write_text("")
+    return [
+        ["--controller", "bogus"],
+        [],
+        ["--controller", "locked", "--trials", "abc"],
+        ["--controller", "locked", "--trials", "0"],
+        ["--controller", "locked", "--trials", "-3"],
+        ["--controller", "locked", "--duration", "-1"],
+        ["--controller", "locked", "--duration", "0"],
+        ["--controller", "locked", "--warmup", "-0.5"],
+        ["--controller", "locked", "--warmup", "nan"],
+        ["--controller", "locked", "--seed", "-1"],
+        ["--controller", "locked", "--seed", str(2**31 - 5)],
+        ["--controller", "locked", "--json", str(tmp_path / "missing" / "out.json")],
+        ["--controller", "locked", "--json", str(tmp_path / "a_file" / "out.json")],
+        ["--controller", "locked", "--json", str(tmp_path)],
+        ["--controller", "locked", "--frobnicate"],
+    ]
+
+
+def test_bad_input_exits_2_with_one_line(tmp_path: Path) -> None:
+    procs = [(args, subprocess.Popen([sys.executable, "eval.py", *args], cwd=ROOT, text=True,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)) for args in _bad_inputs(tmp_path)]
+    for args, proc in procs:
+        out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 2, (args, err)
+        assert "Traceback" not in err and out == "", (args, err)
+        assert len(err.splitlines()) == 1 and err.startswith("eval.py: "), (args, err)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
+def test_unwritable_json_directory_exits_2(tmp_path: Path, eval_cli: types.ModuleType) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    with pytest.raises(SystemExit) as exc:
+        eval_cli.main(["--controller", "locked", "--json", str(locked / "out.json")])
+    assert exc.value.code == 2
+
+
+def test_bad_input_is_rejected_before_the_simulator_is_imported(
+    eval_cli: types.ModuleType, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(sys.modules, "nest_mjx.trials", None)  # importing it would raise ImportError
+    monkeypatch.delattr(nest_mjx, "trials", raising=False)
+    for args in _bad_inputs(tmp_path):
+        with pytest.raises(SystemExit) as exc:
+            eval_cli.main(args)
+        assert exc.value.code == 2, args
+
+
+def test_controller_missing_from_the_simulator_exits_2(
+    eval_cli: types.ModuleType, fake_trials: types.ModuleType, capsys: pytest.CaptureFixture
+) -> None:
+    fake_trials.CONTROLLERS = ("locked", "pid")
+    with pytest.raises(SystemExit) as exc:
+        eval_cli.main(["--controller", "feedforward"])
+    assert exc.value.code == 2 and not fake_trials.calls
+    assert capsys.readouterr().err.startswith("eval.py: controller 'feedforward'")
+
+
+def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -> None:
+    doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--trials", "paper", "--duration", "30", "--warmup", "5")
+    assert set(doc) == {"trials", "summary"} and len(doc["trials"]) == 15
+    (call,) = fake_trials.calls
+    assert call["warmup_s"] == 5.0 and call["scored_s"] == 30.0
+    for row, paper in zip(doc["trials"], paper_trials(), strict=True):
+        assert set(row) == TRIAL_KEYS
+        assert type(row["trial"]) is int and row["trial"] == paper.trial
+        assert (row["wind_speed"], row["wind_direction_deg"]) == (paper.wind_speed, paper.wind_direction_deg)
+        assert row["controller"] == "pid" and row["duration_s"] == 30.0
+        assert all(type(row[m]) is float for m in METRICS)
+        assert row["center_distance_m"] is None and row["time_s"] is None and row["landed"] is None
+        expected = (1.0 - row["mean_nest_tilt_deg"] / row["mean_deck_tilt_deg"]) * 100.0
+        assert row["efficacy_pct"] == pytest.approx(expected, rel=1e-12)
+    summary = doc["summary"]
+    assert set(summary) == {"nonfinite_trials", "sea_states"} and summary["nonfinite_trials"] == 0
+    assert list(summary["sea_states"]) == ["calm", "moderate", "rough"]
+    for name, state in summary["sea_states"].items():
+        assert set(state) == {"wind_speed", "trials", "nonfinite_trials", *METRICS}
+        assert state["wind_speed"] == SEA_STATES[name] and state["trials"] == 5 and state["nonfinite_trials"] == 0
+        assert all(set(state[m]) == {"mean", "ci95_half_width"} for m in METRICS)
+
+
+def test_summary_ci_is_student_t(eval_cli, fake_trials, tmp_path: Path) -> None:
+    doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "4")
+    for name, state in doc["summary"]["sea_states"].items():
+        for metric in METRICS:
+            x = np.array([r[metric] for r in doc["trials"] if r["wind_speed"] == SEA_STATES[name]])
+            half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
+            assert state[metric]["mean"] == pytest.approx(x.mean(), rel=1e-12)
+            assert state[metric]["ci95_half_width"] == pytest.approx(half, rel=1e-9)
+
+
+def test_t_quantile_and_summarise() -> None:
+    for dof in [*range(1, 41), 99, 1000]:
+        assert t_quantile(dof) == pytest.approx(stats.t.ppf(0.975, dof), rel=1e-9)
+    mean, half = summarise(np.array([1.0, 2.0, 3.0, 4.0]))
+    assert mean == 2.5 and half == pytest.approx(3.182446305284263 * math.sqrt(5.0 / 3.0) / 2.0, rel=1e-12)
+    assert summarise(np.array([7.0]))[0] == 7.0 and math.isnan(summarise(np.array([7.0]))[1])
+    assert all(math.isnan(v) for v in summarise(np.array([])))
+    assert efficacy_pct(2.0, 0.5) == pytest.approx(75.0)
+
+
+def test_paper_seeds_are_the_same_for_every_controller(eval_cli, fake_trials, capsys) -> None:
+    for controller in ("locked", "pid", "feedforward"):
+        assert eval_cli.main(["--controller", controller, "--trials", "paper", "--seed", "7"]) == 0
+    calls = fake_trials.calls
+    assert [c["controller"] for c in calls] == ["locked", "pid", "feedforward"]
+    for call in calls:
+        np.testing.assert_array_equal(call["seeds"], 7 + np.arange(15))
+        np.testing.assert_array_equal(call["wind_direction_deg"], calls[0]["wind_direction_deg"])
+        np.testing.assert_array_equal(call["wind_speed"], calls[0]["wind_speed"])
+
+
+def test_random_trials_run_in_one_call(eval_cli, fake_trials, capsys) -> None:
+    for controller in ("locked", "feedforward"):
+        assert eval_cli.main(["--controller", controller, "--trials", "6", "--seed", "3"]) == 0
+    first, second = fake_trials.calls
+    assert first["seeds"].size == 3 * 6 and np.unique(first["seeds"]).size == 18
+    np.testing.assert_array_equal(first["wind_speed"], np.repeat([2.0, 4.0, 6.0], 6))
+    assert np.all((first["wind_direction_deg"] >= 0) & (first["wind_direction_deg"] <= 90))
+    np.testing.assert_array_equal(first["seeds"], second["seeds"])
+    np.testing.assert_array_equal(first["wind_direction_deg"], second["wind_direction_deg"])
+    out = capsys.readouterr().out
+    assert "±" in out and "wall time:" in out
+    assert not any(line.startswith("Trial ") for line in out.splitlines())  # no per-trial table
+
+
+def test_nonfinite_trials_are_counted_not_averaged(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
+    fake_trials.nonfinite_index = 3  # trial 4: calm, 67.5 deg
+    doc = _run_json(eval_cli, tmp_path, "--controller", "locked")
+    assert all(doc["trials"][3][m] is None for m in METRICS)
+    calm = doc["summary"]["sea_states"]["calm"]
+    assert doc["summary"]["nonfinite_trials"] == 1 and calm["trials"] == 5 and calm["nonfinite_trials"] == 1
+    finite = [r["mean_nest_tilt_deg"] for r in doc["trials"][:5] if r["mean_nest_tilt_deg"] is not None]
+    assert len(finite) == 4 and calm["mean_nest_tilt_deg"]["mean"] == pytest.approx(np.mean(finite))
+    out = capsys.readouterr().out
+    assert "n/f" in out and "non-finite in 1 trial" in out
+
+
+def test_paper_table_prints_ours_beside_the_paper(eval_cli, fake_trials, capsys) -> None:
+    assert eval_cli.main(["--controller", "locked"]) == 0
+    out = capsys.readouterr().out
+    assert "(2.364)" in out and "— (0.101)" in out and "— (21.81)" in out  # trial 6 deck; trial 1 UAV columns
+    for name in SEA_STATES:
+        assert f"\n{name.rjust(9)}" in out
+    assert "wall time:" in out
+
+
+def test_paper_table_is_the_papers() -> None:
+    rows = paper_trials()
+    assert [r.trial for r in rows] == list(range(1, 16))
+    assert [(r.wind_speed, r.wind_direction_deg) for r in rows] == [
+        (w, d) for w in (2.0, 4.0, 6.0) for d in (0.0, 22.5, 45.0, 67.5, 90.0)
+    ]
+    assert (rows[12].mean_platform_tilt_deg, rows[11].time_s) == (3.060, 97.24)
+    eff = efficacy_pct([r.mean_platform_tilt_deg for r in rows], [r.mean_nest_tilt_deg for r in rows])
+    np.testing.assert_allclose(eff, [r.efficacy_pct for r in rows], atol=0.15)  # the paper rounds its tilts
+
+
+def test_sea_states_match_the_wave_presets() -> None:
+    import waves
+
+    assert SEA_STATES == waves.PRESETS
