@@ -22,6 +22,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+import mujoco
 from mujoco import mjx
 
 from nest_mjx.hull import hull_mesh
@@ -120,6 +121,11 @@ class Simulator:
         self.slide_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in SLIDE_JOINTS])
         self.vessel_mass = float(self.model.body_subtreemass[0])
         self.hull_ipos = jnp.asarray(self.model.body_ipos[self.hull_id], jnp.float32)
+        q0 = self.model.qpos0
+        hull_rot0 = np.zeros(9)
+        mujoco.mju_quat2Mat(hull_rot0, q0[self.hull_qpos + 3 : self.hull_qpos + 7])
+        rel = hull_rot0.reshape(3, 3).T @ (q0[self.plate_qpos : self.plate_qpos + 3] - q0[self.hull_qpos : self.hull_qpos + 3])
+        self.plate_offset = jnp.asarray(rel, jnp.float32)  # plate origin in the hull frame at mid-stroke
 
     # --- ground truth -------------------------------------------------------------
     def hull_motion(self, data: mjx.Data) -> BodyMotion:
@@ -139,6 +145,16 @@ class Simulator:
     def leg_lengths(self, data: mjx.Data) -> jax.Array:
         """Leg lengths (3,), m: the slide encoders."""
         return data.qpos[self.slide_qpos]
+
+    def place_hull(self, state: SimState, pos: jax.Array, quat: jax.Array) -> SimState:
+        """Move one env's hull to (pos, quat) at rest, legs at mid-stroke, chain closed."""
+        qpos = jnp.asarray(self.model.qpos0, jnp.float32)
+        qpos = qpos.at[self.hull_qpos : self.hull_qpos + 3].set(pos).at[self.hull_qpos + 3 : self.hull_qpos + 7].set(quat)
+        qpos = qpos.at[self.plate_qpos : self.plate_qpos + 3].set(pos + quat_to_mat(quat) @ self.plate_offset)
+        qpos = qpos.at[self.plate_qpos + 3 : self.plate_qpos + 7].set(quat)
+        data = state.data.replace(qpos=qpos, qvel=jnp.zeros_like(state.data.qvel))
+        sensors = init_sensors(state.key, self.hull_motion(data), self.plate_motion(data))
+        return state._replace(data=data, sensors=sensors, readings=self._true_readings(data))
 
     # --- forces ---------------------------------------------------------------------
     def hull_wrench(self, data: mjx.Data, heights: WaveField, sea: SeaState) -> jax.Array:

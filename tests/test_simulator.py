@@ -1,0 +1,156 @@
+"""The assembled vessel in MJX: floating, rest, free decay, righting, convergence, sensors, position hold."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from nest_mjx.hull import hull_mesh, hydrostatic_properties
+from nest_mjx.hydrostatics import DampingParams
+from nest_mjx.low_level import LowLevelParams
+from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
+from nest_mjx.simulator import SimConfig, SimState, Simulator, locked_command
+from nest_mjx.stabilisers import baseline
+from nest_mjx.trials import rollout_metrics, sea_states
+from nest_mjx.vessel_mjcf import VesselConfig
+
+NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
+STILL = SimConfig(low_level=NO_HOLD)
+UNDAMPED = SimConfig(low_level=NO_HOLD, damping=DampingParams(linear=(0.0,) * 6, quadratic=(0.0,) * 6))
+
+
+def _still_water(sim: Simulator, poses: list[tuple[np.ndarray, np.ndarray]]) -> SimState:
+    """Envs on flat water with no wind (wave amplitudes zeroed), hulls placed at the given poses."""
+    state = sim.reset(jax.random.PRNGKey(0), sea_states(np.full(len(poses), 1e-3), np.zeros(len(poses)), np.arange(len(poses))))
+    state = state._replace(spectrum=jax.tree.map(jnp.zeros_like, state.spectrum)._replace(tile=state.spectrum.tile))
+    envs = [sim.place_hull(jax.tree.map(lambda x: x[i], state), jnp.asarray(p, jnp.float32), jnp.asarray(q, jnp.float32)) for i, (p, q) in enumerate(poses)]
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *envs)
+
+
+def _locked_rollout(sim: Simulator, state: SimState, steps: int) -> tuple[SimState, jax.Array]:
+    """Locked Nest for `steps` control steps; returns the final state and the hull qpos trace."""
+    batch = state.time.shape[0]
+    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), locked_command())
+
+    def body(s: SimState, _: None) -> tuple[SimState, jax.Array]:
+        s = sim.step(s, command)
+        return s, s.data.qpos[:, :7]
+
+    return jax.jit(lambda s: jax.lax.scan(body, s, None, length=steps))(state)
+
+
+@pytest.fixture(scope="module")
+def still() -> Simulator:
+    return Simulator(STILL)
+
+
+@pytest.fixture(scope="module")
+def design_height(still: Simulator) -> float:
+    vertices, faces = hull_mesh(still.config.vessel.hull)
+    return -hydrostatic_properties(still.config.vessel.hull, vertices, faces).waterline_z
+
+
+@pytest.fixture(scope="module")
+def still_water_run(still: Simulator, design_height: float):
+    """10 s in flat water: dropped 5 cm high, released at equilibrium, heeled 10 deg."""
+    level = quat_from_rpy(0.0, 0.0, 0.0)
+    poses = [
+        (np.array([0.0, 0.0, design_height + 0.05]), level),
+        (np.array([0.0, 0.0, design_height]), level),
+        (np.array([0.0, 0.0, design_height]), quat_from_rpy(np.deg2rad(10.0), np.deg2rad(3.0), 0.0)),
+    ]
+    return _locked_rollout(still, _still_water(still, poses), steps=500)
+
+
+def test_vessel_floats_at_archimedes_draft(still_water_run, design_height: float) -> None:
+    final, _ = still_water_run
+    hull = VesselConfig().hull
+    draft = hydrostatic_properties(hull, *hull_mesh(hull)).draft
+    # CoM height above still water after settling from a 5 cm drop, vs the Archimedes prediction.
+    assert abs(float(final.data.qpos[0, 2]) - design_height) < 0.02 * draft
+
+
+def test_vessel_at_rest_stays_at_rest(still_water_run) -> None:
+    _, trace = still_water_run
+    drift = np.linalg.norm(np.asarray(trace[:, 1, :3] - trace[0, 1, :3]), axis=-1)
+    assert drift.max() < 0.01
+
+
+def test_heeled_hull_is_righted(still_water_run) -> None:
+    _, trace = still_water_run
+    rpy = np.degrees(np.asarray(jax.vmap(rpy_from_quat)(trace[:, 2, 3:7])))
+    assert abs(rpy[0, 0]) > 8.0
+    assert np.abs(rpy[-50:, :2]).max() < 0.3  # upright after 10 s
+
+
+def test_undamped_free_roll_does_not_gain_energy(design_height: float) -> None:
+    sim = Simulator(UNDAMPED)
+    state = _still_water(sim, [(np.array([0.0, 0.0, design_height]), quat_from_rpy(np.deg2rad(5.0), 0.0, 0.0))])
+    _, trace = _locked_rollout(sim, state, steps=1500)  # 30 s
+    roll = np.degrees(np.asarray(jax.vmap(rpy_from_quat)(trace[:, 0, 3:7])[:, 0]))
+    first, last = np.abs(roll[:250]).max(), np.abs(roll[-250:]).max()
+    assert first > 4.0
+    assert last <= 1.02 * first  # energy never grows (a lagged restoring force would pump it)
+
+
+def _locked_deck_tilt(config: SimConfig) -> float:
+    """Mean locked-deck tilt (deg) over four rough seas, 10 s warm-up then 20 s."""
+    sim = Simulator(config)
+    stabiliser, memory = baseline("locked", sim)
+    sea = sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), np.arange(4))
+    out = jax.jit(rollout_metrics, static_argnums=(0, 1, 4, 5))(sim, stabiliser, memory, sea, 500, 1000)
+    return float(np.degrees(np.mean(out["mean_deck_tilt"])))
+
+
+def test_deck_tilt_converged_in_time_step_and_mesh() -> None:
+    base = _locked_deck_tilt(SimConfig())
+    half_dt = _locked_deck_tilt(SimConfig(vessel=VesselConfig(timestep=0.0025)))
+    fine_mesh = _locked_deck_tilt(SimConfig(vessel=VesselConfig(hull_mesh_refine=2)))
+    assert abs(half_dt - base) < 0.05 * base
+    assert abs(fine_mesh - base) < 0.05 * base
+
+
+@pytest.fixture(scope="module")
+def rough_run():
+    """40 s of the default simulator in four rough seas: attitude estimate vs truth, position."""
+    sim = Simulator()
+    state = sim.reset(jax.random.PRNGKey(3), sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), 10 + np.arange(4)))
+    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (4,) + x.shape), locked_command())
+
+    def body(s: SimState, _: None):
+        s = sim.step(s, command)
+        truth = jax.vmap(rpy_from_quat)(s.data.qpos[:, 3:7])[:, :2]
+        return s, (s.readings.vessel_rp - truth, s.data.qpos[:, :2])
+
+    _, (error, xy) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=2000))(state)
+    return np.degrees(np.asarray(error)), np.asarray(xy)
+
+
+def test_vessel_attitude_filter_error_in_rough_sea(rough_run) -> None:
+    error, _ = rough_run
+    rms = np.sqrt(np.mean(error[250:] ** 2, axis=(0, 1)))  # per axis, after 5 s
+    assert np.all(rms < 0.5)  # the documented size (nest_mjx.sensing)
+
+
+def test_position_hold_keeps_vessel_near_station(rough_run) -> None:
+    _, xy = rough_run
+    assert np.linalg.norm(xy, axis=-1).max() < 3.0  # GPS drift is ~1 m per axis
+
+
+def test_nonfinite_physics_is_flagged_per_env() -> None:
+    sim = Simulator()
+    state = sim.reset(jax.random.PRNGKey(0), sea_states(np.array([4.0, 4.0]), np.zeros(2), np.arange(2)))
+    state = state._replace(data=state.data.replace(qvel=state.data.qvel.at[1, 0].set(jnp.nan)))
+    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (2,) + x.shape), locked_command())
+    flags = np.asarray(jax.jit(sim.step)(state, command).nonfinite)
+    assert flags.tolist() == [False, True]
+
+
+def test_config_rejects_control_step_off_the_physics_grid() -> None:
+    with pytest.raises(ValueError, match="control_dt"):
+        SimConfig(control_dt=0.012)
+    assert dataclasses.replace(SimConfig(), control_dt=0.04).substeps == 8
