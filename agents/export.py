@@ -1,0 +1,56 @@
+"""Export a trained actor (JAX params + observation normaliser) to the numpy policy file of `agents.inference`.
+
+Only the deterministic path is exported: the torso layers and the mean head, so
+the file holds a plain MLP obs_dim -> hidden... -> action_dim (the paper's
+10 -> 128 -> 128 -> 64 -> 64 -> 2) whose tanh output is the action in (-1, 1),
+rescaled to [action_low, action_high]. The normaliser goes in as the mean and the
+floored std that `agents.normalizer.normalize` divides by.
+"""
+
+import jax
+import numpy as np
+
+from agents import networks
+from agents.inference import Policy
+from agents.normalizer import NormalizerState, std
+
+
+def _f32(x: float | jax.Array) -> np.ndarray:
+    return np.asarray(x, np.float32)
+
+
+def actor_policy(
+    actor: networks.Params,
+    normalizer: NormalizerState,
+    activation: str,
+    obs_clip: float,
+    action_low: float | jax.Array = -1.0,
+    action_high: float | jax.Array = 1.0,
+) -> Policy:
+    """The numpy `Policy` computing the actor's deterministic action for raw observations."""
+    layers = [*actor["torso"], actor["mean"]]
+    return Policy.from_parts(
+        weights=[_f32(layer["w"]) for layer in layers],
+        biases=[_f32(layer["b"]) for layer in layers],
+        activation=activation,
+        obs_mean=_f32(normalizer.mean),
+        obs_std=_f32(std(normalizer)),
+        obs_clip=float(obs_clip),
+        action_low=_f32(action_low),
+        action_high=_f32(action_high),
+    )
+
+
+def export_actor(
+    path: str,
+    actor: networks.Params,
+    normalizer: NormalizerState,
+    activation: str,
+    obs_clip: float,
+    action_low: float | jax.Array = -1.0,
+    action_high: float | jax.Array = 1.0,
+) -> Policy:
+    """Write the actor's policy file to path (validated on the way); returns the numpy Policy."""
+    policy = actor_policy(actor, normalizer, activation, obs_clip, action_low, action_high)
+    policy.save(path)
+    return policy

@@ -1,0 +1,165 @@
+"""Exported actor policy file (.npz): its format, validation, and numpy-only inference.
+
+This module imports numpy and the standard library only, so a robot can run a trained policy
+without JAX. `agents.export` writes the file from JAX state through `Policy.save`;
+the format is defined here alone.
+
+Keys (FORMAT_VERSION 1):
+    format_version  int scalar
+    activation      str scalar, a key of ACTIVATIONS
+    layer_sizes     int (L + 1,): obs_dim, hidden..., action_dim
+    w0..w{L-1}      float32 (layer_sizes[i], layer_sizes[i + 1])
+    b0..b{L-1}      float32 (layer_sizes[i + 1],)
+    obs_mean, obs_std  float32 (obs_dim,), std > 0
+    obs_clip        float scalar > 0
+    action_low, action_high  float32 (action_dim,), low < high
+
+action = low + (tanh(mlp(clip((obs - mean) / std, +-clip))) + 1) (high - low) / 2,
+the activation between layers and none after the last: the actor's deterministic
+action, rescaled from (-1, 1) to [low, high]. Computation is float32.
+"""
+
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
+from typing import NoReturn
+
+import numpy as np
+
+FORMAT_VERSION = 1
+
+ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "relu": lambda x: np.maximum(x, 0.0),
+    "tanh": np.tanh,
+    "elu": lambda x: np.where(x > 0.0, x, np.expm1(np.minimum(x, 0.0))),
+    "silu": lambda x: x * (0.5 + 0.5 * np.tanh(0.5 * x)),
+}
+
+_HEADER = ("format_version", "activation", "layer_sizes")
+_FIELDS = ("obs_mean", "obs_std", "obs_clip", "action_low", "action_high")
+
+
+class Policy:
+    """A deterministic MLP policy with its observation normaliser and action scaling."""
+
+    def __init__(self, arrays: Mapping[str, np.ndarray], source: str = "policy") -> None:
+        """From the file format's arrays (key -> array); ValueError, prefixed by source, if they do not fit it."""
+        self.arrays = _validated(arrays, source)
+        n = len(self.arrays["layer_sizes"]) - 1
+        self.weights = [self.arrays[f"w{i}"] for i in range(n)]
+        self.biases = [self.arrays[f"b{i}"] for i in range(n)]
+        self.obs_mean, self.obs_std = self.arrays["obs_mean"], self.arrays["obs_std"]
+        self.obs_clip = self.arrays["obs_clip"]
+        self.action_low, self.action_high = self.arrays["action_low"], self.arrays["action_high"]
+        self.activation = str(self.arrays["activation"])
+        self.obs_dim, self.action_dim = int(self.arrays["layer_sizes"][0]), int(self.arrays["layer_sizes"][-1])
+
+    @classmethod
+    def from_parts(
+        cls,
+        weights: Sequence[np.ndarray],
+        biases: Sequence[np.ndarray],
+        activation: str,
+        obs_mean: np.ndarray,
+        obs_std: np.ndarray,
+        obs_clip: float,
+        action_low: np.ndarray,
+        action_high: np.ndarray,
+    ) -> "Policy":
+        """From layer weights (fan_in, fan_out) and biases, normaliser and action bounds (broadcast to action_dim)."""
+        sizes = [np.shape(weights[0])[0], *(np.shape(w)[1] for w in weights)]
+        arrays = {f"w{i}": np.asarray(w) for i, w in enumerate(weights)}
+        arrays |= {f"b{i}": np.asarray(b) for i, b in enumerate(biases)}
+        return cls(
+            arrays
+            | {
+                "format_version": np.asarray(FORMAT_VERSION, np.int64),
+                "activation": np.asarray(activation),
+                "layer_sizes": np.asarray(sizes, np.int64),
+                "obs_mean": np.asarray(obs_mean),
+                "obs_std": np.asarray(obs_std),
+                "obs_clip": np.asarray(obs_clip),
+                "action_low": np.broadcast_to(action_low, sizes[-1:]),
+                "action_high": np.broadcast_to(action_high, sizes[-1:]),
+            }
+        )
+
+    @classmethod
+    def load(cls, path: str) -> "Policy":
+        """Read and validate a policy file; ValueError naming the problem if it is malformed (OSError if unreadable)."""
+        try:
+            loaded = np.load(path, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise ValueError("it holds a single array")
+            with loaded:
+                arrays = {k: loaded[k] for k in loaded.files}
+        except (ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise ValueError(f"{path}: not a readable policy .npz ({e})") from e
+        return cls(arrays, str(path))
+
+    def save(self, path: str) -> None:
+        """Write the policy file (numpy .npz, no pickled objects)."""
+        np.savez(path, **self.arrays)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Action(s) for one observation (obs_dim,) or a batch (..., obs_dim)."""
+        obs = np.asarray(obs, np.float32)
+        if obs.shape[-1:] != (self.obs_dim,):
+            raise ValueError(f"observation has shape {obs.shape}; expected (..., {self.obs_dim})")
+        x = np.clip((obs - self.obs_mean) / self.obs_std, -self.obs_clip, self.obs_clip)
+        act = ACTIVATIONS[self.activation]
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = x @ w + b
+            if i < len(self.weights) - 1:
+                x = act(x)
+        unit = np.tanh(x)
+        return self.action_low + (unit + np.float32(1.0)) * np.float32(0.5) * (self.action_high - self.action_low)
+
+
+def _validated(arrays: Mapping[str, np.ndarray], where: str) -> dict[str, np.ndarray]:
+    """The arrays checked against the format (float32 where the format says so); ValueError otherwise."""
+
+    def fail(msg: str) -> NoReturn:
+        raise ValueError(f"{where}: {msg}")
+
+    for key in _HEADER:
+        if key not in arrays:
+            fail(f"missing key '{key}'")
+    version = np.asarray(arrays["format_version"])
+    if version.shape != () or version.dtype.kind not in "iu" or int(version) != FORMAT_VERSION:
+        fail(f"format_version is {version!r}; this reader understands {FORMAT_VERSION}")
+    sizes = np.asarray(arrays["layer_sizes"])
+    if sizes.ndim != 1 or len(sizes) < 2 or sizes.dtype.kind not in "iu" or np.any(sizes < 1):
+        fail(f"layer_sizes must be >= 2 positive integers, got {sizes!r}")
+    n = len(sizes) - 1
+    expected = {*_HEADER, *_FIELDS, *(f"{p}{i}" for i in range(n) for p in "wb")}
+    missing, extra = sorted(expected - arrays.keys()), sorted(arrays.keys() - expected)
+    if missing:
+        fail(f"missing key(s) {missing} (layer_sizes {sizes.tolist()} needs {n} layers)")
+    if extra:
+        fail(f"unexpected key(s) {extra} (layer_sizes {sizes.tolist()} has {n} layers)")
+    activation = np.asarray(arrays["activation"])
+    if activation.shape != () or activation.dtype.kind != "U" or str(activation) not in ACTIVATIONS:
+        fail(f"activation {activation!r} is not one of {sorted(ACTIVATIONS)}")
+
+    obs_dim, action_dim = int(sizes[0]), int(sizes[-1])
+    shapes = {f"w{i}": (int(sizes[i]), int(sizes[i + 1])) for i in range(n)}
+    shapes |= {f"b{i}": (int(sizes[i + 1]),) for i in range(n)}
+    shapes |= {"obs_mean": (obs_dim,), "obs_std": (obs_dim,), "obs_clip": ()}
+    shapes |= {"action_low": (action_dim,), "action_high": (action_dim,)}
+    out = {k: np.asarray(arrays[k]) for k in _HEADER}
+    for key, shape in shapes.items():
+        value = np.asarray(arrays[key])
+        if value.dtype.kind not in "fiu":
+            fail(f"'{key}' has dtype {value.dtype}; expected a real number array")
+        if value.shape != shape:
+            fail(f"'{key}' has shape {value.shape}; expected {shape} from layer_sizes {sizes.tolist()}")
+        if not np.all(np.isfinite(value)):
+            fail(f"'{key}' has non-finite values")
+        out[key] = value.astype(np.float32)
+    if np.any(out["obs_std"] <= 0.0):
+        fail("'obs_std' must be > 0")
+    if out["obs_clip"] <= 0.0:
+        fail("'obs_clip' must be > 0")
+    if np.any(out["action_low"] >= out["action_high"]):
+        fail("'action_low' must be below 'action_high'")
+    return out
