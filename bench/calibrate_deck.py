@@ -14,13 +14,12 @@ import argparse
 import dataclasses
 import time
 
-import jax
 import numpy as np
 
 from nest_mjx.hull import HullParams
 from nest_mjx.simulator import SimConfig, Simulator
 from nest_mjx.stabilisers import baseline
-from nest_mjx.trials import rollout_metrics, sea_states
+from nest_mjx.trials import rollout_metrics_jit, sea_states
 from nest_mjx.vessel_mjcf import VesselConfig
 
 PAPER_MEANS = {2.0: 0.62, 4.0: 2.11, 6.0: 2.97}
@@ -47,10 +46,9 @@ def main() -> None:
     for scale in args.scale:
         start = time.perf_counter()
         sim = Simulator(SimConfig(vessel=VesselConfig(hull=scaled_hull(scale))))
-        stabiliser, memory = baseline("locked", sim)
+        stabiliser, params, memory = baseline("locked", sim)
         dt = sim.config.control_dt
-        run = jax.jit(rollout_metrics, static_argnums=(0, 1, 4, 5))
-        out = run(sim, stabiliser, memory, sea_states(winds, directions, seeds), round(args.warmup / dt), round(args.duration / dt))
+        out = rollout_metrics_jit(sim, stabiliser, params, memory, sea_states(winds, directions, seeds), round(args.warmup / dt), round(args.duration / dt))
         deck = np.degrees(np.asarray(out["mean_deck_tilt"]))
         cells = [f"U={w:.0f}: {deck[winds == w].mean():5.2f} deg (paper {p:.2f})" for w, p in PAPER_MEANS.items()]
         print(f"scale {scale:4.2f}  " + "  ".join(cells) + f"  [{time.perf_counter() - start:.0f} s]", flush=True)

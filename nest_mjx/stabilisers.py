@@ -1,8 +1,9 @@
 """The stabiliser interface and its baselines: locked, reactive PID, model-based feedforward.
 
-A stabiliser is a pure function `(obs, memory) -> (Command, memory)`; `memory` is a
-small pytree of its own (an integrator for the PID, nothing for the others), so a trained
-policy slots in the same way. They all act through the interface the SAC agent uses:
+A stabiliser is a pure function `(params, obs, memory) -> (Command, memory)`: `params`
+are its gains (or a policy's weights), `memory` a small pytree of its own (an integrator
+for the PID, nothing for the others), so a trained policy slots in the same way and
+gain sweeps can vmap over `params`. They all act through the interface the SAC agent uses:
 roll- and pitch-rate commands in [-1, 1] (times `LowLevelParams.max_rate`), integrated
 by the simulator into the deck-relative setpoint.
 
@@ -15,7 +16,7 @@ error).
 
 from __future__ import annotations
 
-import dataclasses
+import functools
 from typing import Any, Callable, NamedTuple
 
 import jax
@@ -53,12 +54,10 @@ def observe(sim: Simulator, state: SimState) -> StabiliserObs:
     )
 
 
-Stabiliser = Callable[[StabiliserObs, Any], tuple[Command, Any]]
+Stabiliser = Callable[[Any, StabiliserObs, Any], tuple[Command, Any]]
 
 
-@jax.tree_util.register_static
-@dataclasses.dataclass(frozen=True)
-class PidGains:
+class PidGains(NamedTuple):
     """Feedback on the platform's measured world attitude, in rad/s of setpoint rate per rad.
 
     Tuned on sea states and seeds disjoint from the evaluation's (bench/tune_pid.py): the
@@ -71,9 +70,7 @@ class PidGains:
     kd: float = 0.05
 
 
-@jax.tree_util.register_static
-@dataclasses.dataclass(frozen=True)
-class FeedforwardGains:
+class FeedforwardGains(NamedTuple):
     """Inverse kinematics of the measured vessel attitude, led by the actuator lag, plus feedback.
 
     lead 0.065 s: the leg drivers' lag (0.03 s) plus the servo's ramp lag (0.033 s);
@@ -90,15 +87,16 @@ def _rate_command(rate: jax.Array, max_rate: float) -> Command:
     return Command(jnp.clip(rate / max_rate, -1.0, 1.0), jnp.ones((), jnp.float32))
 
 
-def locked(obs: StabiliserObs, memory: Any) -> tuple[Command, Any]:
+def locked(params: Any, obs: StabiliserObs, memory: Any) -> tuple[Command, Any]:
     """Platform held at mid-stroke: the uncompensated deck."""
     return Command(jnp.zeros(2, jnp.float32), jnp.zeros((), jnp.float32)), memory
 
 
-def make_pid(gains: PidGains, max_rate: float, dt: float) -> Stabiliser:
-    """The paper's reactive baseline: PID on the platform's measured attitude only."""
+@functools.lru_cache(maxsize=None)
+def make_pid(max_rate: float, dt: float) -> Stabiliser:
+    """The paper's reactive baseline: PID (gains `PidGains`) on the platform's measured attitude only."""
 
-    def pid(obs: StabiliserObs, integral: jax.Array) -> tuple[Command, jax.Array]:
+    def pid(gains: PidGains, obs: StabiliserObs, integral: jax.Array) -> tuple[Command, jax.Array]:
         integral = integral + dt * obs.platform_rp
         rate = -(gains.kp * obs.platform_rp + gains.ki * integral + gains.kd * obs.platform_rates)
         return _rate_command(rate, max_rate), integral
@@ -112,10 +110,11 @@ def levelling_setpoint(vessel_rp: jax.Array) -> jax.Array:
     return rpy_from_mat(vessel.T)[:2]
 
 
-def make_feedforward(gains: FeedforwardGains, max_rate: float, dt: float) -> Stabiliser:
-    """Model-based reference: command the levelling setpoint predicted `lead` ahead."""
+@functools.lru_cache(maxsize=None)
+def make_feedforward(max_rate: float, dt: float) -> Stabiliser:
+    """Model-based reference (gains `FeedforwardGains`): the levelling setpoint predicted `lead` ahead."""
 
-    def feedforward(obs: StabiliserObs, memory: Any) -> tuple[Command, Any]:
+    def feedforward(gains: FeedforwardGains, obs: StabiliserObs, memory: Any) -> tuple[Command, Any]:
         target = levelling_setpoint(obs.vessel_rp + gains.lead * obs.vessel_rates)
         target_rate = -obs.vessel_rates
         rate = target_rate + gains.track * (target - obs.setpoint) / dt - gains.feedback * obs.platform_rp
@@ -124,15 +123,15 @@ def make_feedforward(gains: FeedforwardGains, max_rate: float, dt: float) -> Sta
     return feedforward
 
 
-def baseline(name: str, sim: Simulator) -> tuple[Stabiliser, Any]:
-    """A named baseline stabiliser with its initial memory (per env)."""
+def baseline(name: str, sim: Simulator) -> tuple[Stabiliser, Any, Any]:
+    """A named baseline stabiliser with its default params and initial memory (per env)."""
     max_rate, dt = sim.config.low_level.max_rate, sim.config.control_dt
     if name == "locked":
-        return locked, jnp.zeros(())
+        return locked, (), jnp.zeros(())
     if name == "pid":
-        return make_pid(PidGains(), max_rate, dt), jnp.zeros(2, jnp.float32)
+        return make_pid(max_rate, dt), PidGains(), jnp.zeros(2, jnp.float32)
     if name == "feedforward":
-        return make_feedforward(FeedforwardGains(), max_rate, dt), jnp.zeros(())
+        return make_feedforward(max_rate, dt), FeedforwardGains(), jnp.zeros(())
     raise ValueError(f"unknown controller {name!r}; choose locked, pid or feedforward")
 
 

@@ -41,17 +41,28 @@ def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np
 
 
 def rollout_metrics(
-    sim: Simulator, stabiliser: Stabiliser, memory: Any, sea: SeaState, warmup_steps: int, scored_steps: int
+    sim: Simulator,
+    stabiliser: Stabiliser,
+    params: Any,
+    memory: Any,
+    sea: SeaState,
+    warmup_steps: int,
+    scored_steps: int,
+    per_env_params: bool = False,
 ) -> dict[str, jax.Array]:
-    """Run every trial; per-trial mean tilts (rad), below-1-deg fraction, non-finite flag."""
+    """Run every trial; per-trial mean tilts (rad), below-1-deg fraction, non-finite flag.
+
+    `params` are shared by every env, or one set per env when `per_env_params` (gain sweeps).
+    """
     batch = sea.wind_speed.shape[0]
     state = sim.reset(jax.random.PRNGKey(0), sea)  # sensor noise: the same for every controller
     memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
+    act = jax.vmap(stabiliser, in_axes=(0 if per_env_params else None, 0, 0))
     one_deg = jnp.deg2rad(1.0)
 
     def body(carry, i):
         state, memory, sums = carry
-        command, memory = jax.vmap(stabiliser)(observe(sim, state), memory)
+        command, memory = act(params, observe(sim, state), memory)
         state = sim.step(state, command)
         deck, nest = jax.vmap(sim.tilts)(state)
         bad = sums["nonfinite"] | state.nonfinite
@@ -76,6 +87,12 @@ def rollout_metrics(
     }
 
 
+#: `rollout_metrics`, compiled once per (simulator, stabiliser, horizon) and shared.
+rollout_metrics_jit = jax.jit(
+    rollout_metrics, static_argnames=("sim", "stabiliser", "warmup_steps", "scored_steps", "per_env_params")
+)
+
+
 def run_trials(
     controller: str,
     wind_speed: np.ndarray,
@@ -89,10 +106,10 @@ def run_trials(
     Keys: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite.
     """
     sim = default_simulator()
-    stabiliser, memory = baseline(controller, sim)
+    stabiliser, params, memory = baseline(controller, sim)
     dt = sim.config.control_dt
-    run = jax.jit(rollout_metrics, static_argnums=(0, 1, 4, 5))
-    out = run(sim, stabiliser, memory, sea_states(wind_speed, wind_direction_deg, seeds), round(warmup_s / dt), round(scored_s / dt))
+    sea = sea_states(wind_speed, wind_direction_deg, seeds)
+    out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt))
     nonfinite = np.asarray(out["nonfinite"])
     nan_if_bad = lambda x: np.where(nonfinite, np.nan, np.asarray(x, np.float64))  # noqa: E731
     return {
@@ -103,4 +120,4 @@ def run_trials(
     }
 
 
-__all__ = ["CONTROLLERS", "default_simulator", "rollout_metrics", "run_trials", "sea_states"]
+__all__ = ["CONTROLLERS", "default_simulator", "rollout_metrics", "rollout_metrics_jit", "run_trials", "sea_states"]

@@ -15,7 +15,7 @@ from nest_mjx.low_level import LowLevelParams
 from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
 from nest_mjx.simulator import SimConfig, SimState, Simulator, locked_command
 from nest_mjx.stabilisers import baseline
-from nest_mjx.trials import rollout_metrics, sea_states
+from nest_mjx.trials import rollout_metrics_jit, sea_states
 from nest_mjx.vessel_mjcf import VesselConfig
 
 NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
@@ -100,9 +100,9 @@ def test_undamped_free_roll_does_not_gain_energy(design_height: float) -> None:
 def _locked_deck_tilt(config: SimConfig) -> float:
     """Mean locked-deck tilt (deg) over four rough seas, 10 s warm-up then 20 s."""
     sim = Simulator(config)
-    stabiliser, memory = baseline("locked", sim)
+    stabiliser, params, memory = baseline("locked", sim)
     sea = sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), np.arange(4))
-    out = jax.jit(rollout_metrics, static_argnums=(0, 1, 4, 5))(sim, stabiliser, memory, sea, 500, 1000)
+    out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, 500, 1000)
     return float(np.degrees(np.mean(out["mean_deck_tilt"])))
 
 
