@@ -40,7 +40,7 @@ from nest_mjx.low_level import (
     update_setpoint,
 )
 from nest_mjx.nest_mjcf import PLATE_BODY, SLIDE_JOINTS
-from nest_mjx.rotations import quat_to_mat, rpy_from_quat, tilt
+from nest_mjx.rotations import quat_from_rpy, quat_to_mat, rpy_from_quat, tilt
 from nest_mjx.sensing import BodyMotion, Readings, SensorState, init_sensors, sense
 from nest_mjx.vessel_mjcf import HULL_BODY, VesselConfig, vessel_model
 from waves import SeaState, WaveField, WaveGrid, WaveSpectrum, field_at, make_spectrum, sample_height, wrap_time
@@ -156,6 +156,27 @@ class Simulator:
         sensors = init_sensors(state.key, self.hull_motion(data), self.plate_motion(data))
         return state._replace(data=data, sensors=sensors, readings=self._true_readings(data))
 
+    def settle_on_surface(self, state: SimState) -> SimState:
+        """Place one env's hull on the local wave surface: a plane fitted under its vertices.
+
+        Heave from the plane's height (plus the still-water CoM height), roll and pitch
+        from its slopes; started at rest, the hull then needs ~1 s, not ~10 s, to settle.
+        """
+        spectrum = jax.tree.map(lambda x: x[None], state.spectrum)
+        heights = field_at(self.config.grid, spectrum, state.time, slopes=False)
+        xy = self.hull_vertices[:, :2]
+        surface = sample_height(heights, xy[None])[0]
+        design = jnp.asarray(self.model.qpos0[self.hull_qpos : self.hull_qpos + 3], jnp.float32)
+        basis = jnp.concatenate([jnp.ones((xy.shape[0], 1)), xy], axis=1)
+        (mean, slope_x, slope_y), *_ = jnp.linalg.lstsq(basis, surface)
+        quat = quat_from_rpy(jnp.arctan(slope_y), -jnp.arctan(slope_x), 0.0)
+        return self.place_hull(state, design + jnp.array([0.0, 0.0, 1.0]) * mean, quat)
+
+    def nest_error_one(self, state: SimState) -> jax.Array:
+        """Setpoint minus the encoder-measured deck-relative platform (roll, pitch), (2,)."""
+        roll, pitch, _ = forward_kinematics(self.config.vessel.nest, self.leg_lengths(state.data))
+        return jnp.stack([state.setpoint.roll - roll, state.setpoint.pitch - pitch])
+
     # --- forces ---------------------------------------------------------------------
     def hull_wrench(self, data: mjx.Data, heights: WaveField, sea: SeaState) -> jax.Array:
         """Hydrostatic + damping + wind wrench on the hull's CoM, (6,) world frame."""
@@ -173,7 +194,7 @@ class Simulator:
         return jnp.concatenate([force + f_damp + f_wind, torque + t_damp + t_wind])
 
     # --- one env ----------------------------------------------------------------------
-    def _reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
+    def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
         data = mjx.make_data(self.mjx_model, impl="jax")
         k_sensors, k_next = jax.random.split(key)
         sensors = init_sensors(k_sensors, self.hull_motion(data), self.plate_motion(data))
@@ -207,7 +228,7 @@ class Simulator:
             yaw_rate=jnp.zeros((), jnp.float32),
         )
 
-    def _step_one(self, state: SimState, command: Command) -> SimState:
+    def step_one(self, state: SimState, command: Command) -> SimState:
         cfg = self.config
         geom, dt = cfg.vessel.nest, cfg.control_dt
         readings = state.readings
@@ -259,20 +280,12 @@ class Simulator:
         """Fresh envs, one per sea state (batched), vessel floating level at its still-water draft."""
         spectrum = make_spectrum(self.config.grid, sea)
         keys = jax.random.split(key, sea.wind_speed.shape[0])
-        return jax.vmap(self._reset_one)(keys, spectrum, sea)
+        return jax.vmap(self.reset_one)(keys, spectrum, sea)
 
     def step(self, state: SimState, command: Command) -> SimState:
         """Advance every env by one control step."""
-        return jax.vmap(self._step_one)(state, command)
+        return jax.vmap(self.step_one)(state, command)
 
-    def nest_error(self, state: SimState) -> jax.Array:
-        """Setpoint minus the encoder-measured deck-relative platform (roll, pitch), (B, 2)."""
-
-        def one(s: SimState) -> jax.Array:
-            roll, pitch, _ = forward_kinematics(self.config.vessel.nest, self.leg_lengths(s.data))
-            return jnp.stack([s.setpoint.roll - roll, s.setpoint.pitch - pitch])
-
-        return jax.vmap(one)(state)
 
 
 __all__ = ["Command", "ForceHook", "SimConfig", "SimState", "Simulator", "locked_command"]

@@ -41,17 +41,22 @@ class StabiliserObs(NamedTuple):
         return jnp.concatenate([self.vessel_rp, self.vessel_rates, self.platform_rp, self.platform_rates, self.error])
 
 
-def observe(sim: Simulator, state: SimState) -> StabiliserObs:
-    """Batched stabiliser observations of a batched state."""
+def observe_one(sim: Simulator, state: SimState) -> StabiliserObs:
+    """The stabiliser observation of one env."""
     r = state.readings
     return StabiliserObs(
         vessel_rp=r.vessel_rp,
         vessel_rates=r.vessel_rates,
         platform_rp=r.platform_rp,
         platform_rates=r.platform_rates,
-        error=sim.nest_error(state),
-        setpoint=jnp.stack([state.setpoint.roll, state.setpoint.pitch], axis=-1),
+        error=sim.nest_error_one(state),
+        setpoint=jnp.stack([state.setpoint.roll, state.setpoint.pitch]),
     )
+
+
+def observe(sim: Simulator, state: SimState) -> StabiliserObs:
+    """Batched stabiliser observations of a batched state."""
+    return jax.vmap(lambda s: observe_one(sim, s))(state)
 
 
 Stabiliser = Callable[[Any, StabiliserObs, Any], tuple[Command, Any]]
@@ -146,4 +151,5 @@ __all__ = [
     "make_feedforward",
     "make_pid",
     "observe",
+    "observe_one",
 ]

@@ -1,0 +1,137 @@
+"""The deck stabiliser as a Brax environment (`nest_stabiliser`), and its fresh-sea auto-reset.
+
+`NestStabiliserEnv` is a single-env `brax.envs.base.Env` (not a `PipelineEnv`: one
+control step is a whole simulator step with its own substeps, waves and low-level
+layers), so Brax's `VmapWrapper` and `EpisodeWrapper` apply as usual. Every reset draws
+its own sea state (wind speed from the preset's band, direction 0..90 deg, random
+phases) and puts the hull on the local wave surface.
+
+Observation (10): the paper's, from the simulated IMUs and leg encoders (see
+`stabilisers.StabiliserObs`). Action (2): roll- and pitch-rate commands in [-1, 1],
+times `LowLevelParams.max_rate` (0.6 rad/s). Reward, per 20 ms control step, from
+ground truth (the policy never sees it):
+
+    r = -(Nest tilt / 1 deg) - 0.5 [Nest tilt > 1 deg] - 0.02 |a_t - a_{t-1}|^2
+
+so it pays for a low mean tilt (the paper's efficacy), for time below 1 deg, and a
+little for smooth commands. A non-finite physics state sets `info["nonfinite"]` and
+ends the episode; `FreshSeaAutoReset` then restarts it on a fresh sea.
+
+Brax's own `AutoResetWrapper` would restore each env's *first* state (the same sea
+forever); `FreshSeaAutoReset` resets finished envs with a fresh key instead, keeps the
+episode's true last observation in `info["last_obs"]`, and skips the reset computation
+entirely on steps where no env finished.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from brax.envs import register_environment
+from brax.envs.base import Env, State, Wrapper
+from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
+
+from nest_mjx.simulator import Command, SimConfig, Simulator
+from nest_mjx.stabilisers import observe_one
+from waves import make_spectrum, sample_sea_states
+from waves.sea_state import BANDS
+
+ONE_DEG = float(jnp.deg2rad(1.0))
+
+
+class NestStabiliserEnv(Env):
+    """One Nest USV in one sea state of the chosen band; the agent commands platform rates."""
+
+    def __init__(self, sea: str = "rough", config: SimConfig = SimConfig(), simulator: Simulator | None = None) -> None:
+        if sea not in BANDS:
+            raise ValueError(f"unknown sea {sea!r}; choose one of {sorted(BANDS)}")
+        self.sea = sea
+        self.sim = simulator if simulator is not None else Simulator(config)
+
+    @property
+    def observation_size(self) -> int:
+        return 10
+
+    @property
+    def action_size(self) -> int:
+        return 2
+
+    @property
+    def backend(self) -> str:
+        return "mjx"
+
+    def reset(self, rng: jax.Array) -> State:
+        """A fresh sea state from the band, the hull settled on its surface."""
+        k_sea, k_sim, k_next = jax.random.split(rng, 3)
+        sea = sample_sea_states(k_sea, 1, BANDS[self.sea])
+        spectrum = make_spectrum(self.sim.config.grid, sea)
+        one = jax.tree.map(lambda x: x[0], (spectrum, sea))
+        sim_state = self.sim.settle_on_surface(self.sim.reset_one(k_sim, *one))
+        obs = observe_one(self.sim, sim_state).vector()
+        zero = jnp.zeros((), jnp.float32)
+        info = {"rng": k_next, "last_action": jnp.zeros(2, jnp.float32), "nonfinite": jnp.zeros((), bool)}
+        metrics = {"nest_tilt_deg": zero, "deck_tilt_deg": zero, "below_1deg": zero}
+        return State(pipeline_state=sim_state, obs=obs, reward=zero, done=zero, metrics=metrics, info=info)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        """One 20 ms control step with the platform-rate action."""
+        action = jnp.clip(action, -1.0, 1.0)
+        sim_state = self.sim.step_one(state.pipeline_state, Command(action, jnp.ones((), jnp.float32)))
+        deck, nest = self.sim.tilts(sim_state)
+        smooth = jnp.sum((action - state.info["last_action"]) ** 2)
+        reward = -nest / ONE_DEG - 0.5 * (nest > ONE_DEG) - 0.02 * smooth
+        bad = sim_state.nonfinite
+        obs = jnp.where(bad, 0.0, observe_one(self.sim, sim_state).vector())
+        metrics = {
+            "nest_tilt_deg": jnp.rad2deg(nest),
+            "deck_tilt_deg": jnp.rad2deg(deck),
+            "below_1deg": (nest < ONE_DEG).astype(jnp.float32),
+        }
+        info = {**state.info, "last_action": action, "nonfinite": bad}
+        return state.replace(
+            pipeline_state=sim_state,
+            obs=obs,
+            reward=jnp.where(bad, 0.0, reward),
+            done=bad.astype(jnp.float32),
+            metrics=metrics,
+            info=info,
+        )
+
+
+class FreshSeaAutoReset(Wrapper):
+    """Batched auto-reset that restarts finished envs on a fresh sea (new key each time)."""
+
+    def reset(self, rng: jax.Array) -> State:
+        state = self.env.reset(rng)
+        state.info["last_obs"] = state.obs
+        return state
+
+    def step(self, state: State, action: jax.Array) -> State:
+        state = self.env.step(state, action)
+        state.info["last_obs"] = state.obs
+
+        def restart(state: State) -> State:
+            keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
+            fresh = self.env.reset(keys)
+            fresh.info["last_obs"] = state.info["last_obs"]
+            done = state.done.astype(bool)
+
+            def pick(new: jax.Array, old: jax.Array) -> jax.Array:
+                return jnp.where(done.reshape(done.shape + (1,) * (old.ndim - 1)), new, old)
+
+            carried = {"last_obs": state.info["last_obs"], "truncation": state.info["truncation"], "nonfinite": state.info["nonfinite"]}
+            merged = jax.tree.map(pick, fresh.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
+            merged.info.update(carried)
+            return merged
+
+        return jax.lax.cond(jnp.any(state.done > 0), restart, lambda s: s, state)
+
+
+def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig()) -> Env:
+    """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset."""
+    return FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config), episode_steps, 1)))
+
+
+register_environment("nest_stabiliser", NestStabiliserEnv)
+
+__all__ = ["FreshSeaAutoReset", "NestStabiliserEnv", "make_training_env"]

@@ -1,0 +1,67 @@
+"""The Brax stabiliser environment: API, registration, time limit, fresh-sea auto-reset, non-finite handling."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from brax import envs
+
+from nest_mjx.stabiliser_env import NestStabiliserEnv, make_training_env
+
+EPISODE = 6
+BATCH = 3
+
+
+@pytest.fixture(scope="module")
+def rollout():
+    """Two episodes and a bit of three envs, with a non-finite state injected into env 1."""
+    env = make_training_env("rough", EPISODE)
+    step = jax.jit(env.step)
+    state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(0), BATCH))
+    trace = [state]
+    for i in range(2 * EPISODE + 1):
+        if i == 2:
+            data = state.pipeline_state.data
+            state = state.replace(pipeline_state=state.pipeline_state._replace(data=data.replace(qvel=data.qvel.at[1, 0].set(jnp.nan))))
+        state = step(state, jnp.zeros((BATCH, 2)))
+        trace.append(state)
+    return trace
+
+
+def test_registered_and_sized() -> None:
+    env = envs.get_environment("nest_stabiliser", sea="calm")
+    assert isinstance(env, NestStabiliserEnv)
+    assert env.observation_size == 10 and env.action_size == 2
+    with pytest.raises(ValueError, match="stormy"):
+        NestStabiliserEnv("stormy")
+
+
+def test_time_limit_truncates_and_restarts_on_a_fresh_sea(rollout) -> None:
+    end = rollout[EPISODE]  # the step that hit the time limit
+    assert np.asarray(end.done)[[0, 2]].tolist() == [1.0, 1.0]
+    assert np.asarray(end.info["truncation"])[[0, 2]].tolist() == [1.0, 1.0]
+    before = np.asarray(rollout[EPISODE - 1].pipeline_state.sea.wind_speed)
+    after = np.asarray(end.pipeline_state.sea.wind_speed)
+    assert np.all(before[[0, 2]] != after[[0, 2]])  # a new sea state, not the first one again
+    assert np.all((5.5 <= after) & (after <= 6.5))  # drawn from the rough band
+    assert not np.allclose(end.info["last_obs"][0], end.obs[0])  # true final obs kept apart
+    assert float(rollout[EPISODE + 1].done[0]) == 0.0  # the new episode runs on
+
+
+def test_nonfinite_state_ends_that_env_only(rollout) -> None:
+    hit = rollout[3]
+    assert np.asarray(hit.info["nonfinite"]).tolist() == [False, True, False]
+    assert np.asarray(hit.done).tolist() == [0.0, 1.0, 0.0]
+    assert float(hit.info["truncation"][1]) == 0.0
+    assert np.all(np.isfinite(np.asarray(hit.obs)))  # restarted on a fresh, finite state
+    assert np.all(np.isfinite(np.asarray(rollout[-1].pipeline_state.data.qpos)))
+
+
+def test_reward_tracks_nest_tilt(rollout) -> None:
+    state = rollout[EPISODE - 1]
+    tilt = np.asarray(state.metrics["nest_tilt_deg"])
+    reward = np.asarray(state.reward)
+    expected = -tilt - 0.5 * (tilt > 1.0)  # zero action: no smoothness term
+    assert np.allclose(reward, expected, atol=1e-4)
