@@ -1,0 +1,363 @@
+"""SAC training loop over a batched Brax env: config, loop state, one jitted epoch, exact checkpoints.
+
+PureJaxRL style: `make_train(env, config)` returns `init_fn` and `epoch_fn`; one
+`epoch_fn` call is a single jitted program that scans `steps_per_epoch` batched
+env steps with buffer inserts and gradient updates inside, so the host only runs
+between epochs (logging, checkpoints).
+
+Env contract (any `brax.envs.base.Env`, already batched over B = num_envs:
+`reset(keys (B, 2))`, `step(state, actions (B, A))`, actions in [-1, 1]):
+  - finished envs auto-reset with a fresh key, so after a done step `state.obs` is
+    the new episode's first observation and `info["last_obs"]` (B, obs_dim) is the
+    old episode's true final one;
+  - `done` (B,) is 1 when the episode ended, `info["truncation"]` (B,) 1 when that
+    end was the time limit (terminated = done (1 - truncation), so a truncation
+    bootstraps; see `replay`);
+  - optional `info["nonfinite"]` (B,) bool: the physics went non-finite (the env
+    resets it). Such a transition, and any transition holding a NaN/inf, is left
+    out of the buffer, the normaliser, the episode statistics, and counted;
+  - `metrics` is a dict of (B,) per-env values, averaged over valid transitions.
+
+The update-to-data ratio is updates_per_step / steps_per_update: each "cycle" is
+steps_per_update batched env steps followed by updates_per_step SAC updates (both
+integers, so 1/4 or 2/1 are exact). Learning starts once warmup_steps transitions
+(random uniform actions until then) are collected and the buffer holds a batch.
+Counters are int32 (env_steps counts transitions: num_envs per batched step),
+good to 2^31 transitions.
+"""
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from brax.envs.base import Env, State
+
+from agents import normalizer
+from agents.replay import ReplayBuffer, Transition, insert, replay_init, sample
+from agents.sac import SACConfig, TrainState, explore_action, sac_init, sac_update
+
+Array = jax.Array
+PyTree = Any
+Metrics = dict[str, Array]
+
+CHECKPOINT_VERSION = 1
+_VERSION_KEY = "__checkpoint_version__"
+_EXTRA_KEY = "__extra__"
+
+
+@jax.tree_util.register_static
+@dataclasses.dataclass(frozen=True)
+class SACTrainConfig:
+    """Training-loop sizes (hashable, static under jit). Step counts are transitions unless named per batched step."""
+
+    num_envs: int = 256
+    total_env_steps: int = 1_000_000
+    warmup_steps: int = 10_000
+    updates_per_step: int = 1
+    steps_per_update: int = 1
+    buffer_capacity: int = 1_000_000
+    steps_per_epoch: int = 100
+    seed: int = 0
+    sac: SACConfig = SACConfig()
+
+    def __post_init__(self) -> None:
+        for name in ("num_envs", "total_env_steps", "updates_per_step", "steps_per_update", "steps_per_epoch"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.warmup_steps < 0:
+            raise ValueError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
+        if self.steps_per_epoch % self.steps_per_update:
+            raise ValueError(
+                f"steps_per_epoch ({self.steps_per_epoch}) must be a multiple of "
+                f"steps_per_update ({self.steps_per_update})"
+            )
+        if self.buffer_capacity < max(self.num_envs, self.sac.batch_size):
+            raise ValueError(
+                f"buffer_capacity ({self.buffer_capacity}) must hold one batched step ({self.num_envs}) "
+                f"and one SAC batch ({self.sac.batch_size})"
+            )
+
+    @property
+    def env_steps_per_epoch(self) -> int:
+        """Transitions one epoch collects."""
+        return self.num_envs * self.steps_per_epoch
+
+    @property
+    def num_epochs(self) -> int:
+        """Epochs needed to reach total_env_steps."""
+        return math.ceil(self.total_env_steps / self.env_steps_per_epoch)
+
+
+class LoopState(NamedTuple):
+    """Everything the training loop carries from one epoch to the next (the checkpoint)."""
+
+    train_state: TrainState
+    buffer: ReplayBuffer
+    env_state: State
+    key: Array
+    env_steps: Array
+    updates: Array
+    nonfinite_count: Array
+    episode_return: Array
+    episode_length: Array
+
+
+def step_transitions(obs: Array, action: Array, next_state: State) -> tuple[Transition, Array]:
+    """The batch's transitions from obs under action to next_state, and which are valid (invalid rows zeroed)."""
+    done = next_state.done.astype(jnp.float32)
+    truncation = next_state.info["truncation"].astype(jnp.float32)
+    next_obs = jnp.where(done[:, None] > 0.0, next_state.info["last_obs"], next_state.obs)
+    transition = Transition(
+        obs=obs,
+        action=action,
+        reward=next_state.reward.astype(jnp.float32),
+        next_obs=next_obs,
+        terminated=done * (1.0 - truncation),
+    )
+    finite = [jnp.isfinite(x).reshape(x.shape[0], -1).all(axis=1) for x in transition]
+    nonfinite = jnp.asarray(next_state.info.get("nonfinite", jnp.zeros(done.shape, bool)), bool)
+    valid = ~nonfinite & jnp.all(jnp.stack(finite), axis=0)
+    zeroed = jax.tree.map(lambda x: jnp.where(valid.reshape(-1, *(1,) * (x.ndim - 1)), x, 0.0), transition)
+    return zeroed, valid
+
+
+def _check_env_state(state: State, num_envs: int) -> None:
+    """Trace-time check that the env follows the contract in this module's docstring."""
+    for key in ("truncation", "last_obs"):
+        if key not in state.info:
+            raise ValueError(f"env state.info lacks '{key}': see agents.sac_train's env contract")
+    if state.obs.ndim != 2 or state.obs.shape[0] != num_envs:
+        raise ValueError(f"env obs has shape {state.obs.shape}; expected (num_envs={num_envs}, obs_dim)")
+
+
+def _masked_sum(x: Array, mask: Array) -> Array:
+    return jnp.sum(jnp.where(mask, x.astype(jnp.float32), 0.0))
+
+
+def _ratio(num: Array, den: Array) -> Array:
+    """num / den, NaN where den is 0 (no data this epoch)."""
+    return jnp.where(den > 0, num / jnp.maximum(den, 1), jnp.nan)
+
+
+InitFn = Callable[..., LoopState]
+EpochFn = Callable[[LoopState], tuple[LoopState, Metrics]]
+
+
+def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
+    """(init_fn, epoch_fn): init_fn(key=PRNGKey(seed)) -> LoopState; jitted epoch_fn(state) -> (state, metrics).
+
+    epoch_fn donates its argument: do not reuse a LoopState after passing it in.
+    """
+    cfg = config.sac
+    num_envs, action_dim = config.num_envs, env.action_size
+
+    def init(key: Array) -> LoopState:
+        k_sac, k_env, k_loop = jax.random.split(key, 3)
+        env_state = env.reset(jax.random.split(k_env, num_envs))
+        _check_env_state(env_state, num_envs)
+        obs_dim = env_state.obs.shape[-1]
+        example = Transition(
+            obs=jnp.zeros((obs_dim,)),
+            action=jnp.zeros((action_dim,)),
+            reward=jnp.zeros(()),
+            next_obs=jnp.zeros((obs_dim,)),
+            terminated=jnp.zeros(()),
+        )
+        zero = jnp.zeros((), jnp.int32)
+        return LoopState(
+            train_state=sac_init(k_sac, obs_dim, action_dim, cfg),
+            buffer=replay_init(example, config.buffer_capacity),
+            env_state=env_state,
+            key=k_loop,
+            env_steps=zero,
+            updates=zero,
+            nonfinite_count=zero,
+            episode_return=jnp.zeros((num_envs,), jnp.float32),
+            episode_length=jnp.zeros((num_envs,), jnp.int32),
+        )
+
+    def env_step(ls: LoopState, _: None) -> tuple[LoopState, Metrics]:
+        key, k_explore, k_random = jax.random.split(ls.key, 3)
+        obs = ls.env_state.obs
+        action = jnp.where(
+            ls.env_steps < config.warmup_steps,
+            jax.random.uniform(k_random, (num_envs, action_dim), jnp.float32, -1.0, 1.0),
+            explore_action(ls.train_state, obs, k_explore, cfg),
+        )
+        next_state = env.step(ls.env_state, action)
+        transition, valid = step_transitions(obs, action, next_state)
+        train_state = ls.train_state._replace(normalizer=normalizer.update(ls.train_state.normalizer, obs, valid))
+
+        episode_return = ls.episode_return + jnp.where(valid, transition.reward, 0.0)
+        episode_length = ls.episode_length + 1
+        finished = valid & (next_state.done > 0)
+        ended = finished | ~valid
+        n_invalid = jnp.sum(~valid, dtype=jnp.int32)
+        stats = {
+            "valid": jnp.sum(valid, dtype=jnp.float32),
+            "reward": _masked_sum(transition.reward, valid),
+            "episodes": jnp.sum(finished, dtype=jnp.float32),
+            "episode_return": _masked_sum(episode_return, finished),
+            "episode_length": _masked_sum(episode_length, finished),
+            "nonfinite": n_invalid.astype(jnp.float32),
+        } | {f"env/{k}": _masked_sum(v, valid) for k, v in next_state.metrics.items()}
+        ls = ls._replace(
+            train_state=train_state,
+            buffer=insert(ls.buffer, transition, valid),
+            env_state=next_state,
+            key=key,
+            env_steps=ls.env_steps + num_envs,
+            nonfinite_count=ls.nonfinite_count + n_invalid,
+            episode_return=jnp.where(ended, 0.0, episode_return),
+            episode_length=jnp.where(ended, 0, episode_length),
+        )
+        return ls, stats
+
+    def one_update(train_state: TrainState, key: Array, buffer: ReplayBuffer) -> tuple[TrainState, Metrics]:
+        k_sample, k_update = jax.random.split(key)
+        return sac_update(train_state, sample(buffer, k_sample, cfg.batch_size), k_update, cfg)
+
+    def learn(train_state: TrainState, buffer: ReplayBuffer, key: Array) -> tuple[TrainState, Metrics]:
+        keys = jax.random.split(key, config.updates_per_step)
+        train_state, metrics = jax.lax.scan(lambda ts, k: one_update(ts, k, buffer), train_state, keys)
+        return train_state, jax.tree.map(jnp.mean, metrics)
+
+    def skip(train_state: TrainState, buffer: ReplayBuffer, key: Array) -> tuple[TrainState, Metrics]:
+        shapes = jax.eval_shape(learn, train_state, buffer, key)[1]
+        return train_state, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
+
+    def cycle(ls: LoopState, _: None) -> tuple[LoopState, tuple[Metrics, Metrics, Array]]:
+        ls, step_stats = jax.lax.scan(env_step, ls, None, length=config.steps_per_update)
+        key, k_learn = jax.random.split(ls.key)
+        ready = (ls.env_steps >= config.warmup_steps) & (ls.buffer.size >= cfg.batch_size)
+        train_state, update_stats = jax.lax.cond(ready, learn, skip, ls.train_state, ls.buffer, k_learn)
+        ls = ls._replace(train_state=train_state, key=key, updates=ls.updates + ready * config.updates_per_step)
+        return ls, (jax.tree.map(jnp.sum, step_stats), update_stats, ready)
+
+    def epoch(ls: LoopState) -> tuple[LoopState, Metrics]:
+        cycles = config.steps_per_epoch // config.steps_per_update
+        ls, (steps, updates, ready) = jax.lax.scan(cycle, ls, None, length=cycles)
+        steps = jax.tree.map(jnp.sum, steps)
+        n_ready = jnp.sum(ready)
+        metrics = {
+            "reward": _ratio(steps["reward"], steps["valid"]),
+            "episodes": steps["episodes"],
+            "episode_return": _ratio(steps["episode_return"], steps["episodes"]),
+            "episode_length": _ratio(steps["episode_length"], steps["episodes"]),
+            "nonfinite": steps["nonfinite"],
+        }
+        metrics |= {k: _ratio(v, steps["valid"]) for k, v in steps.items() if k.startswith("env/")}
+        metrics |= {k: _ratio(_masked_sum(v, ready), n_ready) for k, v in updates.items()}
+        metrics |= {
+            "env_steps": ls.env_steps,
+            "updates": ls.updates,
+            "nonfinite_total": ls.nonfinite_count,
+            "buffer_size": ls.buffer.size,
+        }
+        return ls, metrics
+
+    init_jit = jax.jit(init)
+
+    def init_fn(key: Array | None = None) -> LoopState:
+        """A fresh loop state; key defaults to PRNGKey(config.seed)."""
+        return init_jit(jax.random.PRNGKey(config.seed) if key is None else key)
+
+    return init_fn, jax.jit(epoch, donate_argnums=0)
+
+
+def train_loop(
+    loop_state: LoopState,
+    epoch_fn: EpochFn,
+    epochs: int,
+    on_epoch: Callable[[int, LoopState, dict[str, float]], bool | None] | None = None,
+) -> LoopState:
+    """Run up to `epochs` epochs; after each, on_epoch(i, state, host metrics) may return True to stop early."""
+    for i in range(epochs):
+        loop_state, metrics = epoch_fn(loop_state)
+        if on_epoch is not None and on_epoch(i, loop_state, {k: v.item() for k, v in jax.device_get(metrics).items()}):
+            break
+    return loop_state
+
+
+# ---------------------------------------------------------------- checkpoints
+
+
+def _is_key(leaf: Any) -> bool:
+    return jax.dtypes.issubdtype(leaf.dtype, jax.dtypes.prng_key)
+
+
+def _stored_spec(leaf: Any) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype a leaf has in the file (typed PRNG keys as their uint32 key data)."""
+    if _is_key(leaf):
+        leaf = jax.eval_shape(jax.random.key_data, leaf)
+    return tuple(leaf.shape), np.dtype(leaf.dtype)
+
+
+def save_checkpoint(path: str, loop_state: PyTree, extra: dict | None = None) -> None:
+    """Write every leaf of loop_state (keyed by its tree path) plus JSON `extra` to one .npz, atomically."""
+    arrays = {
+        jax.tree_util.keystr(p): np.asarray(jax.random.key_data(x) if _is_key(x) else x)
+        for p, x in jax.tree_util.tree_flatten_with_path(loop_state)[0]
+    }
+    arrays[_VERSION_KEY] = np.asarray(CHECKPOINT_VERSION, np.int64)
+    arrays[_EXTRA_KEY] = np.asarray(json.dumps(extra or {}))
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-ckpt-")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def load_checkpoint(path: str, template: PyTree) -> tuple[PyTree, dict]:
+    """(state, extra) from a checkpoint, bit for bit, shaped and placed like `template`; ValueError on any mismatch.
+
+    template: a state of the same configuration (e.g. init_fn()), or its jax.eval_shape
+    when it holds no typed PRNG keys.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as loaded:
+            arrays = {k: loaded[k] for k in loaded.files}
+    except (ValueError, EOFError, AttributeError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{path}: not a readable checkpoint .npz ({e})") from e
+    version = arrays.pop(_VERSION_KEY, None)
+    if version is None or version.shape != () or int(version) != CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: checkpoint version {version!r}; this loader reads {CHECKPOINT_VERSION}")
+    extra = json.loads(str(arrays.pop(_EXTRA_KEY, "{}")))
+
+    flat, treedef = jax.tree_util.tree_flatten_with_path(template)
+    names = [jax.tree_util.keystr(p) for p, _ in flat]
+    missing, unexpected = sorted(set(names) - arrays.keys()), sorted(arrays.keys() - set(names))
+    if missing or unexpected:
+        raise ValueError(
+            f"{path}: checkpoint does not match the template: "
+            f"missing {len(missing)} {missing[:3]}, unexpected {len(unexpected)} {unexpected[:3]}"
+        )
+    leaves = []
+    for name, (_, leaf) in zip(names, flat):
+        shape, dtype = _stored_spec(leaf)
+        value = arrays[name]
+        if value.shape != shape or value.dtype != dtype:
+            raise ValueError(
+                f"{path}: shape or dtype mismatch at '{name}': {value.dtype}{list(value.shape)} in the file, "
+                f"{dtype}{list(shape)} in the template"
+            )
+        if _is_key(leaf):
+            leaves.append(jax.random.wrap_key_data(jnp.asarray(value), impl=jax.random.key_impl(leaf)))
+        else:
+            # Same placement as the template: a committed leaf keeps its sharding, an uncommitted
+            # one stays uncommitted (a different placement would recompile epoch_fn).
+            leaves.append(jax.device_put(value, leaf.sharding if getattr(leaf, "committed", False) else None))
+    return jax.tree_util.tree_unflatten(treedef, leaves), extra
