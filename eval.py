@@ -1,6 +1,6 @@
 """Evaluate a Nest stabiliser on the paper's 15 trials or on N random trials per sea state.
 
-    python eval.py --controller locked|pid|feedforward --trials paper|N [--json FILE]
+    python eval.py --controller locked|pid|feedforward|sac --trials paper|N [--json FILE] [--weights PATH]
                    [--seed S] [--warmup S] [--duration S]
 
 `--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
@@ -22,7 +22,8 @@ from typing import NoReturn
 from nest_mjx import report
 from nest_mjx.paper import SEA_STATES, paper_trials
 
-CONTROLLERS = ("locked", "pid", "feedforward")  # checked again against nest_mjx.trials.CONTROLLERS once loaded
+CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.trials.CONTROLLERS once loaded
+DEFAULT_WEIGHTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "weights", "stabiliser.npz")
 MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
 MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan
 
@@ -82,6 +83,8 @@ def _json_path(text: str) -> str:
 def _parser() -> _Parser:
     parser = _Parser(prog="eval.py", description=__doc__.splitlines()[0])
     parser.add_argument("--controller", required=True, choices=CONTROLLERS, help="stabiliser to evaluate")
+    parser.add_argument("--weights", default=DEFAULT_WEIGHTS, metavar="PATH",
+                        help="exported SAC policy for --controller sac (default: the shipped weights/stabiliser.npz)")
     parser.add_argument("--trials", type=_trials_spec, default="paper", help="'paper' (15 trials) or N per sea state")
     parser.add_argument("--json", type=_json_path, metavar="FILE", help="also write per-trial results and the summary")
     parser.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
@@ -92,6 +95,29 @@ def _parser() -> _Parser:
     return parser
 
 
+def _load_policy(parser: _Parser, path: str):
+    """The exported policy at path (numpy only, fast), or a one-line error."""
+    from agents.inference import Policy
+
+    try:
+        policy = Policy.load(path)
+    except (OSError, ValueError) as err:
+        parser.error(f"cannot use --weights {path!r}: {err}")
+    if (policy.obs_dim, policy.action_dim) != (10, 2):
+        parser.error(f"--weights {path!r} maps {policy.obs_dim} -> {policy.action_dim}, the stabiliser needs 10 -> 2")
+    return policy
+
+
+def _policy_stabiliser(policy):
+    """The policy as a stabiliser of the simulator: the only place agents meets nest_mjx here."""
+    from agents.jax_policy import apply_policy, policy_params
+    from nest_mjx.stabilisers import make_policy_stabiliser
+
+    params, activation = policy_params(policy)
+    act = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
+    return act, params, ()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, validate, run every trial in one `run_trials` call, print the report; exit status."""
     parser = _parser()
@@ -100,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed + count - 1 > MAX_SEED:
         parser.error(f"--seed {args.seed} + {count} trials exceeds the largest seed {MAX_SEED}")
     plan = report.paper_plan(args.seed) if args.trials == "paper" else report.random_plan(args.trials, args.seed)
+    policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
 
     start = time.perf_counter()
     from nest_mjx import trials  # slow (jax, MuJoCo): only after the input is known to be good
@@ -107,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.controller not in trials.CONTROLLERS:
         parser.error(f"controller {args.controller!r} is not in nest_mjx.trials.CONTROLLERS {trials.CONTROLLERS}")
     results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
-                                warmup_s=args.warmup, scored_s=args.duration)
+                                warmup_s=args.warmup, scored_s=args.duration,
+                                stabiliser=None if policy is None else _policy_stabiliser(policy))
     wall_s = time.perf_counter() - start
 
     metrics, nonfinite = report.trial_metrics(results)

@@ -1,18 +1,208 @@
-"""Train the deck stabiliser (and later the lander): `python train.py --sea rough`."""
+"""Train the SAC deck stabiliser over many sea states at once: `python train.py --sea rough`.
+
+Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics.csv,
+log.txt, checkpoint.npz (every few epochs and on Ctrl-C; `--resume DIR` continues it
+exactly), policy.npz (the exported actor, numpy-only inference), and learning_curve.png
+(efficacy against wall time) when matplotlib is installed. It sizes itself to the
+machine: thousands of envs on a GPU, a small batch that finishes in minutes on a CPU.
+Bad input exits with status 2 and one `train.py: ...` line. (The lander joins later.)
+"""
 
 from __future__ import annotations
 
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
 import sys
+import time
+from typing import NoReturn
+
+SEAS = ("calm", "moderate", "rough", "mixed")
+EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
+CHECKPOINT_EVERY = 5  # epochs
 
 
-def main() -> int:
-    """Entry point; the SAC trainer is not built yet (see the project's open issues)."""
-    print(
-        "train.py: the trainer does not exist yet. The ocean (waves/) is built; the vessel "
-        "and Nest simulator and the SAC stabiliser come next. Nothing was trained.",
-        file=sys.stderr,
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line, `train.py: <message>`, with exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message} (see --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value < 2**31:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, 2^31), got {text!r}")
+    return value
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="train.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--sea", choices=SEAS, default="rough", help="sea-state band to train on (default rough)")
+    parser.add_argument("--envs", type=_positive_int, help="parallel envs (default: 2048 on a GPU, 32 on a CPU)")
+    parser.add_argument("--steps", type=_positive_int, help="env transitions in all (default: sized to the machine)")
+    parser.add_argument("--seed", type=_seed, default=0)
+    parser.add_argument("--out", help="run folder (default runs/stabiliser-<sea>-<time>)")
+    parser.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    return parser
+
+
+def _settings(args: argparse.Namespace, parser: _Parser) -> tuple[dict, str]:
+    """The run's settings and folder: from the old run on --resume, else from the flags and the machine."""
+    if args.resume:
+        config_path = os.path.join(args.resume, "config.json")
+        if not os.path.isfile(config_path) or not os.path.isfile(os.path.join(args.resume, "checkpoint.npz")):
+            parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
+        with open(config_path, encoding="utf-8") as f:
+            return json.load(f), args.resume
+    import jax
+
+    gpu = jax.devices()[0].platform == "gpu"
+    envs = args.envs or (2048 if gpu else 32)
+    steps = args.steps or (envs * 1500 if gpu else 40_000)
+    if steps < envs:
+        parser.error(f"--steps {steps} is less than one step of {envs} envs")
+    folder = args.out or os.path.join("runs", f"stabiliser-{args.sea}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if os.path.exists(os.path.join(folder, "checkpoint.npz")):
+        parser.error(f"{folder!r} already holds a run; use --resume {folder} or another --out")
+    settings = {"sea": args.sea, "envs": envs, "steps": steps, "seed": args.seed, "episode_steps": EPISODE_STEPS,
+                "device": jax.devices()[0].device_kind}
+    return settings, folder
+
+
+def _train_config(settings: dict):
+    from agents.sac import SACConfig
+    from agents.sac_train import SACTrainConfig
+
+    envs = settings["envs"]
+    steps_per_epoch = max(10, min(100, 20_000 // envs)) // 2 * 2
+    return SACTrainConfig(
+        num_envs=envs,
+        total_env_steps=settings["steps"],
+        warmup_steps=min(10 * envs * 10, settings["steps"] // 10),
+        updates_per_step=1,
+        steps_per_update=2 if envs >= 256 else 1,
+        buffer_capacity=min(1_000_000, settings["steps"]),
+        steps_per_epoch=steps_per_epoch,
+        seed=settings["seed"],
+        sac=SACConfig(batch_size=512 if envs >= 256 else 256),
     )
-    return 1
+
+
+def _plot(rows: list[dict], folder: str) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot([r["wall_s"] for r in rows], [r["efficacy_pct"] for r in rows])
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel("training efficacy (%)")
+    ax.set_title("SAC deck stabiliser")
+    fig.savefig(os.path.join(folder, "learning_curve.png"), dpi=100)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, build, train with progress and checkpoints, export; exit status."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    settings, folder = _settings(args, parser)
+    os.makedirs(folder, exist_ok=True)
+
+    import jax
+
+    from agents.export import export_actor
+    from agents.sac_train import load_checkpoint, make_train, save_checkpoint
+    from nest_mjx.stabiliser_env import make_training_env
+
+    config = _train_config(settings)
+    env = make_training_env(settings["sea"], settings["episode_steps"])
+    start = time.perf_counter()
+    init_fn, epoch_fn = make_train(env, config)
+    state = init_fn(jax.random.PRNGKey(settings["seed"]))
+    checkpoint = os.path.join(folder, "checkpoint.npz")
+    rows: list[dict] = []
+    if args.resume:
+        state, extra = load_checkpoint(checkpoint, state)
+        rows = extra.get("rows", [])
+    else:
+        with open(os.path.join(folder, "config.json"), "w", encoding="utf-8") as f:
+            json.dump(settings | {"train_config": dataclasses.asdict(config)}, f, indent=2, default=str)
+    log = open(os.path.join(folder, "log.txt"), "a", encoding="utf-8")
+
+    def say(line: str) -> None:
+        print(line, flush=True)
+        log.write(line + "\n")
+        log.flush()
+
+    def save() -> None:
+        save_checkpoint(checkpoint, state, {"rows": rows})
+        if rows:
+            with open(os.path.join(folder, "metrics.csv"), "w", newline="", encoding="utf-8") as f:
+                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+        export_actor(os.path.join(folder, "policy.npz"), state.train_state.actor, state.train_state.normalizer,
+                     config.sac.activation, config.sac.obs_clip)
+
+    say(f"training the stabiliser on {settings['sea']} seas: {config.num_envs} envs, {config.total_env_steps} "
+        f"transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
+    first_epoch = len(rows)
+    try:
+        for epoch in range(first_epoch, config.num_epochs):
+            tick = time.perf_counter()
+            state, metrics = epoch_fn(state)
+            m = jax.device_get(metrics)
+            elapsed = time.perf_counter() - tick
+            deck, nest = float(m["env/deck_tilt_deg"]), float(m["env/nest_tilt_deg"])
+            row = {
+                "epoch": epoch + 1,
+                "env_steps": int(m["env_steps"]),
+                "wall_s": (rows[-1]["wall_s"] if rows else 0.0) + elapsed,
+                "steps_per_s": config.env_steps_per_epoch / elapsed,
+                "efficacy_pct": 100.0 * (1.0 - nest / deck) if deck > 0 else math.nan,
+                "below_1deg_pct": 100.0 * float(m["env/below_1deg"]),
+                "nest_tilt_deg": nest,
+                "deck_tilt_deg": deck,
+                "reward": float(m["reward"]),
+                "nonfinite_total": int(m["nonfinite_total"]),
+            }
+            rows.append(row)
+            eta = (config.num_epochs - epoch - 1) * elapsed
+            say(f"epoch {epoch + 1}/{config.num_epochs}  {row['env_steps']} steps  {row['steps_per_s']:.0f} steps/s  "
+                f"efficacy {row['efficacy_pct']:.1f} %  below 1 deg {row['below_1deg_pct']:.1f} %  "
+                f"Nest {nest:.3f} deg  non-finite {row['nonfinite_total']}  ETA {eta:.0f} s")
+            if (epoch + 1) % CHECKPOINT_EVERY == 0:
+                save()
+    except KeyboardInterrupt:
+        save()
+        say(f"interrupted: checkpoint saved; continue with python train.py --resume {folder}")
+        return 130
+    save()
+    _plot(rows, folder)
+    say(f"done in {time.perf_counter() - start:.0f} s (compile included); policy at {os.path.join(folder, 'policy.npz')}")
+    log.close()
+    return 0
 
 
 if __name__ == "__main__":

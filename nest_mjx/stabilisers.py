@@ -128,6 +128,15 @@ def make_feedforward(max_rate: float, dt: float) -> Stabiliser:
     return feedforward
 
 
+def make_policy_stabiliser(act: Callable[[Any, jax.Array], jax.Array]) -> Stabiliser:
+    """A learned policy as a stabiliser: `act(params, obs_vector (10,)) -> action (2,)` in [-1, 1]."""
+
+    def policy(params: Any, obs: StabiliserObs, memory: Any) -> tuple[Command, Any]:
+        return Command(jnp.clip(act(params, obs.vector()), -1.0, 1.0), jnp.ones((), jnp.float32)), memory
+
+    return policy
+
+
 def baseline(name: str, sim: Simulator) -> tuple[Stabiliser, Any, Any]:
     """A named baseline stabiliser with its default params and initial memory (per env)."""
     max_rate, dt = sim.config.low_level.max_rate, sim.config.control_dt
@@ -150,6 +159,7 @@ __all__ = [
     "locked",
     "make_feedforward",
     "make_pid",
+    "make_policy_stabiliser",
     "observe",
     "observe_one",
 ]

@@ -20,7 +20,7 @@ from nest_mjx.simulator import Simulator
 from nest_mjx.stabilisers import Stabiliser, baseline, observe
 from waves import SeaState
 
-CONTROLLERS = ("locked", "pid", "feedforward")
+CONTROLLERS = ("locked", "pid", "feedforward", "sac")
 
 
 @functools.lru_cache(maxsize=1)
@@ -100,13 +100,14 @@ def run_trials(
     seeds: np.ndarray,
     warmup_s: float = 20.0,
     scored_s: float = 60.0,
+    stabiliser: tuple[Stabiliser, Any, Any] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run all trials in parallel with a named controller; per-trial numpy arrays.
+    """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
-    Keys: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite.
+    Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite.
     """
     sim = default_simulator()
-    stabiliser, params, memory = baseline(controller, sim)
+    stabiliser, params, memory = stabiliser if stabiliser is not None else baseline(controller, sim)
     dt = sim.config.control_dt
     sea = sea_states(wind_speed, wind_direction_deg, seeds)
     out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt))

@@ -1,0 +1,58 @@
+"""The exported policy file run in JAX: the same function as `agents.inference.Policy`, jittable.
+
+Evaluation runs a trained policy inside the jitted, batched simulator, where numpy
+cannot go; this applies the validated file's arrays with jax.numpy, with the formula
+`agents.inference` documents (normalise, clip, MLP, tanh, rescale).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from agents.networks import ACTIVATIONS
+from agents.inference import Policy
+
+
+class PolicyParams(NamedTuple):
+    """A policy file's arrays as jax arrays (a pytree: it can ride through jit and vmap)."""
+
+    weights: tuple[jax.Array, ...]
+    biases: tuple[jax.Array, ...]
+    obs_mean: jax.Array
+    obs_std: jax.Array
+    obs_clip: jax.Array
+    action_low: jax.Array
+    action_high: jax.Array
+
+
+def policy_params(policy: Policy) -> tuple[PolicyParams, str]:
+    """The arrays of a loaded (validated) policy, and its activation name."""
+    as_jax = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    params = PolicyParams(
+        weights=tuple(as_jax(w) for w in policy.weights),
+        biases=tuple(as_jax(b) for b in policy.biases),
+        obs_mean=as_jax(policy.obs_mean),
+        obs_std=as_jax(policy.obs_std),
+        obs_clip=as_jax(policy.obs_clip),
+        action_low=as_jax(policy.action_low),
+        action_high=as_jax(policy.action_high),
+    )
+    return params, policy.activation
+
+
+def apply_policy(params: PolicyParams, obs: jax.Array, activation: str) -> jax.Array:
+    """Deterministic action for a raw observation (..., obs_dim)."""
+    x = jnp.clip((obs - params.obs_mean) / params.obs_std, -params.obs_clip, params.obs_clip)
+    last = len(params.weights) - 1
+    for i, (w, b) in enumerate(zip(params.weights, params.biases)):
+        x = x @ w + b
+        if i < last:
+            x = ACTIVATIONS[activation](x)
+    unit = jnp.tanh(x)
+    return params.action_low + (unit + 1.0) * (params.action_high - params.action_low) / 2.0
+
+
+__all__ = ["PolicyParams", "apply_policy", "policy_params"]
