@@ -96,12 +96,12 @@ def _train_config(settings: dict):
         num_envs=envs,
         total_env_steps=settings["steps"],
         warmup_steps=min(10 * envs * 10, settings["steps"] // 10),
-        updates_per_step=1,
+        updates_per_step=1 if envs >= 256 else 8,
         steps_per_update=2 if envs >= 256 else 1,
         buffer_capacity=min(1_000_000, settings["steps"]),
         steps_per_epoch=steps_per_epoch,
         seed=settings["seed"],
-        sac=SACConfig(batch_size=512 if envs >= 256 else 256),
+        sac=SACConfig(batch_size=512 if envs >= 256 else 256, init_alpha=0.1),
     )
 
 

@@ -43,20 +43,7 @@ except Exception as _exc:  # noqa: BLE001 - e.g. a jax without Pallas: report, d
     print(f"fft_fused_bench: cannot import waves.field_pallas ({type(_exc).__name__}: {_exc}); skipped")
     sys.exit(0)
 
-try:
-    from waves_bench import _timed  # noqa: E402
-except ImportError:  # keep working if waves_bench moves
-
-    def _timed(fn, *args, repeats: int = 5) -> tuple[float, float]:
-        start = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        first = time.perf_counter() - start
-        runs = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            jax.block_until_ready(fn(*args))
-            runs.append(time.perf_counter() - start)
-        return first, min(runs)
+from waves_bench import _timed  # noqa: E402  (bench/ is on sys.path when run as a script)
 
 
 PEAK_GBPS = 3350.0  # H100 SXM HBM3
