@@ -65,9 +65,10 @@ Stabiliser = Callable[[Any, StabiliserObs, Any], tuple[Command, Any]]
 class PidGains(NamedTuple):
     """Feedback on the platform's measured world attitude, in rad/s of setpoint rate per rad.
 
-    Tuned on sea states and seeds disjoint from the evaluation's (bench/tune_pid.py): the
-    best mean Nest tilt over calm, moderate and rough seas. Because the command is a rate
-    integrated into the setpoint, `kp` acts as the loop's bandwidth (1/s).
+    Hand-set so far (bandwidth well inside the ~60 ms actuator lag); the honest tuning is
+    `bench/tune_baselines.py`, a grid on seas and seeds the evaluation never sees, still to
+    be run on a GPU. Because the command is a rate integrated into the setpoint, `kp` acts
+    as the loop's bandwidth (1/s).
     """
 
     kp: float = 6.0
@@ -80,7 +81,8 @@ class FeedforwardGains(NamedTuple):
 
     lead 0.065 s: the leg drivers' lag (0.03 s) plus the servo's ramp lag (0.033 s);
     track 0.5: fraction of the setpoint error closed each control step; feedback on the
-    platform's world attitude removes what the vessel estimate gets wrong (1/s).
+    platform's world attitude removes what the vessel estimate gets wrong (1/s). Set from
+    the model, not yet swept (`bench/tune_baselines.py`).
     """
 
     lead: float = 0.065
