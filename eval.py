@@ -17,22 +17,14 @@ import math
 import os
 import sys
 import time
-from typing import NoReturn
 
 from nest_mjx import report
+from nest_mjx.cli import MAX_SEED, OneLineParser, seed
 from nest_mjx.paper import SEA_STATES, paper_trials
 
 CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.trials.CONTROLLERS once loaded
 DEFAULT_WEIGHTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "weights", "stabiliser.npz")
-MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
 MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse whose errors are one line, `eval.py: <message>`, with exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: {message} (see --help)\n")
 
 
 def _trials_spec(text: str) -> str | int:
@@ -59,16 +51,6 @@ def _seconds(text: str, *, allow_zero: bool) -> float:
     return value
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"expected an integer in [0, {MAX_SEED}], got {text!r}")
-    return value
-
-
 def _json_path(text: str) -> str:
     folder = os.path.dirname(os.path.abspath(text))
     if not os.path.isdir(folder):
@@ -80,14 +62,14 @@ def _json_path(text: str) -> str:
     return text
 
 
-def _parser() -> _Parser:
-    parser = _Parser(prog="eval.py", description=__doc__.splitlines()[0])
+def _parser() -> OneLineParser:
+    parser = OneLineParser(prog="eval.py", description=__doc__.splitlines()[0])
     parser.add_argument("--controller", required=True, choices=CONTROLLERS, help="stabiliser to evaluate")
     parser.add_argument("--weights", default=DEFAULT_WEIGHTS, metavar="PATH",
                         help="exported SAC policy for --controller sac (default: the shipped weights/stabiliser.npz)")
     parser.add_argument("--trials", type=_trials_spec, default="paper", help="'paper' (15 trials) or N per sea state")
     parser.add_argument("--json", type=_json_path, metavar="FILE", help="also write per-trial results and the summary")
-    parser.add_argument("--seed", type=_seed, default=0, help="base seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=20.0, metavar="S",
                         help="unscored settling time per trial, s (default 20)")
     parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), default=60.0, metavar="S",
@@ -95,7 +77,7 @@ def _parser() -> _Parser:
     return parser
 
 
-def _load_policy(parser: _Parser, path: str):
+def _load_policy(parser: OneLineParser, path: str):
     """The exported policy at path (numpy only, fast), or a one-line error."""
     from agents.inference import Policy
 
@@ -133,9 +115,9 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.controller not in trials.CONTROLLERS:
         parser.error(f"controller {args.controller!r} is not in nest_mjx.trials.CONTROLLERS {trials.CONTROLLERS}")
+    learned = {} if policy is None else {"stabiliser": _policy_stabiliser(policy)}
     results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
-                                warmup_s=args.warmup, scored_s=args.duration,
-                                stabiliser=None if policy is None else _policy_stabiliser(policy))
+                                warmup_s=args.warmup, scored_s=args.duration, **learned)
     wall_s = time.perf_counter() - start
 
     metrics, nonfinite = report.trial_metrics(results)

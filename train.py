@@ -18,52 +18,26 @@ import math
 import os
 import sys
 import time
-from typing import NoReturn
+
+from nest_mjx.cli import OneLineParser, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
 CHECKPOINT_EVERY = 5  # epochs
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse whose errors are one line, `train.py: <message>`, with exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: {message} (see --help)\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value < 2**31:
-        raise argparse.ArgumentTypeError(f"expected an integer in [0, 2^31), got {text!r}")
-    return value
-
-
-def _parser() -> _Parser:
-    parser = _Parser(prog="train.py", description=__doc__.splitlines()[0])
+def _parser() -> OneLineParser:
+    parser = OneLineParser(prog="train.py", description=__doc__.splitlines()[0])
     parser.add_argument("--sea", choices=SEAS, default="rough", help="sea-state band to train on (default rough)")
-    parser.add_argument("--envs", type=_positive_int, help="parallel envs (default: 2048 on a GPU, 32 on a CPU)")
-    parser.add_argument("--steps", type=_positive_int, help="env transitions in all (default: sized to the machine)")
-    parser.add_argument("--seed", type=_seed, default=0)
+    parser.add_argument("--envs", type=positive_int, help="parallel envs (default: 2048 on a GPU, 32 on a CPU)")
+    parser.add_argument("--steps", type=positive_int, help="env transitions in all (default: sized to the machine)")
+    parser.add_argument("--seed", type=seed, default=0)
     parser.add_argument("--out", help="run folder (default runs/stabiliser-<sea>-<time>)")
     parser.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     return parser
 
 
-def _settings(args: argparse.Namespace, parser: _Parser) -> tuple[dict, str]:
+def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, str]:
     """The run's settings and folder: from the old run on --resume, else from the flags and the machine."""
     if args.resume:
         config_path = os.path.join(args.resume, "config.json")
@@ -131,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import jax
 
-    from agents.export import export_actor
+    from agents.export import actor_policy
     from agents.sac_train import load_checkpoint, make_train, save_checkpoint
     from nest_mjx.stabiliser_env import make_training_env
 
@@ -162,8 +136,8 @@ def main(argv: list[str] | None = None) -> int:
                 writer = csv.DictWriter(f, fieldnames=list(rows[0]))
                 writer.writeheader()
                 writer.writerows(rows)
-        export_actor(os.path.join(folder, "policy.npz"), state.train_state.actor, state.train_state.normalizer,
-                     config.sac.activation, config.sac.obs_clip)
+        actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
+                     config.sac.obs_clip).save(os.path.join(folder, "policy.npz"))
 
     say(f"training the stabiliser on {settings['sea']} seas: {config.num_envs} envs, {config.total_env_steps} "
         f"transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")

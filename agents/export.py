@@ -39,18 +39,3 @@ def actor_policy(
         action_low=_f32(action_low),
         action_high=_f32(action_high),
     )
-
-
-def export_actor(
-    path: str,
-    actor: networks.Params,
-    normalizer: NormalizerState,
-    activation: str,
-    obs_clip: float,
-    action_low: float | jax.Array = -1.0,
-    action_high: float | jax.Array = 1.0,
-) -> Policy:
-    """Write the actor's policy file to path (validated on the way); returns the numpy Policy."""
-    policy = actor_policy(actor, normalizer, activation, obs_clip, action_low, action_high)
-    policy.save(path)
-    return policy

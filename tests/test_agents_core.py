@@ -9,7 +9,7 @@ import pytest
 
 from agents import networks, normalizer, replay, sac
 from agents.adam import adam_init, adam_update, clip_by_global_norm
-from agents.export import export_actor
+from agents.export import actor_policy
 from agents.inference import FORMAT_VERSION, Policy
 
 # Jitted entry points: eager dispatch compiles every op separately, which is slower on CPU.
@@ -259,7 +259,7 @@ def test_exported_policy_matches_jax(tmp_path):
     ts, cfg = _random_policy_state(jax.random.PRNGKey(3)), sac.SACConfig()
     low, high = jnp.array([-0.5, -2.0]), jnp.array([0.5, 1.0])
     path = tmp_path / "actor.npz"
-    export_actor(str(path), ts.actor, ts.normalizer, cfg.activation, cfg.obs_clip, low, high)
+    actor_policy(ts.actor, ts.normalizer, cfg.activation, cfg.obs_clip, low, high).save(str(path))
     policy = Policy.load(str(path))
     assert (policy.obs_dim, policy.action_dim) == (10, 2)
 
@@ -290,7 +290,8 @@ def test_exported_policy_matches_jax(tmp_path):
 )
 def test_malformed_policy_files_are_rejected(tmp_path, changes, message):
     ts, cfg = _random_policy_state(jax.random.PRNGKey(3)), sac.SACConfig()
-    good = export_actor(str(tmp_path / "good.npz"), ts.actor, ts.normalizer, cfg.activation, cfg.obs_clip)
+    good = actor_policy(ts.actor, ts.normalizer, cfg.activation, cfg.obs_clip)
+    good.save(str(tmp_path / "good.npz"))
     arrays = dict(good.arrays)
     for key, value in changes.items():
         arrays.pop(key) if value is None else arrays.__setitem__(key, value)
