@@ -65,6 +65,7 @@ def _train_config(settings: dict):
     from agents.sac_train import SACTrainConfig
 
     envs = settings["envs"]
+    batch = 512 if envs >= 256 else 256
     steps_per_epoch = max(10, min(100, 20_000 // envs)) // 2 * 2
     return SACTrainConfig(
         num_envs=envs,
@@ -72,10 +73,10 @@ def _train_config(settings: dict):
         warmup_steps=min(10 * envs * 10, settings["steps"] // 10),
         updates_per_step=1 if envs >= 256 else 8,
         steps_per_update=2 if envs >= 256 else 1,
-        buffer_capacity=min(1_000_000, settings["steps"]),
+        buffer_capacity=max(min(1_000_000, settings["steps"]), 2 * batch),
         steps_per_epoch=steps_per_epoch,
         seed=settings["seed"],
-        sac=SACConfig(batch_size=512 if envs >= 256 else 256, init_alpha=0.1),
+        sac=SACConfig(batch_size=batch, init_alpha=0.1),
     )
 
 
