@@ -14,7 +14,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 
 from nest_mjx.attitude_filter import AttitudeParams, AttitudeState, attitude_init, attitude_update, roll_pitch, roll_pitch_rates
 from nest_mjx.gps import GpsParams, GpsState, gps_init, gps_measure

@@ -1,6 +1,5 @@
 """agents core: Adam, networks, replay buffer, normaliser, SAC losses and update, export/inference parity."""
 
-import dataclasses
 
 import jax
 import jax.numpy as jnp
