@@ -1,7 +1,7 @@
 """Train the SAC deck stabiliser over many sea states at once: `python train.py --sea rough`.
 
 Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics.csv,
-log.txt, checkpoint.npz (every few epochs and on Ctrl-C; `--resume DIR` continues it
+log.txt, checkpoint.npz (every two minutes and on Ctrl-C; `--resume DIR` continues it
 exactly), policy.npz (the exported actor, numpy-only inference), and learning_curve.png
 (efficacy against wall time) when matplotlib is installed. It sizes itself to the
 machine: thousands of envs on a GPU, a small batch that finishes in minutes on a CPU.
@@ -19,21 +19,23 @@ import os
 import sys
 import time
 
-from nest_mjx.cli import OneLineParser, positive_int, seed
+from nest_mjx.cli import OneLineParser, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
-CHECKPOINT_EVERY = 5  # epochs
+CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)
 
 
 def _parser() -> OneLineParser:
     parser = OneLineParser(prog="train.py", description=__doc__.splitlines()[0])
     parser.add_argument("--sea", choices=SEAS, default="rough", help="sea-state band to train on (default rough)")
-    parser.add_argument("--envs", type=positive_int, help="parallel envs (default: 2048 on a GPU, 32 on a CPU)")
+    parser.add_argument("--envs", type=positive_int, help="parallel envs (default: 1024 on a GPU, 32 on a CPU)")
     parser.add_argument("--steps", type=positive_int, help="env transitions in all (default: sized to the machine)")
     parser.add_argument("--seed", type=seed, default=0)
     parser.add_argument("--out", help="run folder (default runs/stabiliser-<sea>-<time>)")
     parser.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    parser.add_argument("--max-minutes", type=positive_float, metavar="M",
+                        help="stop after the epoch that passes M minutes of wall time, checkpointed and exported")
     return parser
 
 
@@ -48,8 +50,8 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
     import jax
 
     gpu = jax.devices()[0].platform == "gpu"
-    envs = args.envs or (2048 if gpu else 32)
-    steps = args.steps or (envs * 1500 if gpu else 40_000)
+    envs = args.envs or (1024 if gpu else 32)
+    steps = args.steps or (envs * 25_000 if gpu else 40_000)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
     folder = args.out or os.path.join("runs", f"stabiliser-{args.sea}-{time.strftime('%Y%m%d-%H%M%S')}")
@@ -65,15 +67,16 @@ def _train_config(settings: dict):
     from agents.sac_train import SACTrainConfig
 
     envs = settings["envs"]
-    batch = 512 if envs >= 256 else 256
-    steps_per_epoch = max(10, min(100, 20_000 // envs)) // 2 * 2
+    wide = envs >= 256  # a GPU-sized batch: one env step feeds several large-batch updates
+    batch = 1024 if wide else 256
+    steps_per_epoch = max(10, min(100, 50_000 // envs)) // 2 * 2
     return SACTrainConfig(
         num_envs=envs,
         total_env_steps=settings["steps"],
         warmup_steps=min(10 * envs * 10, settings["steps"] // 10),
-        updates_per_step=1 if envs >= 256 else 8,
-        steps_per_update=2 if envs >= 256 else 1,
-        buffer_capacity=max(min(1_000_000, settings["steps"]), 2 * batch),
+        updates_per_step=4 if wide else 8,
+        steps_per_update=1,
+        buffer_capacity=max(min(2_000_000, settings["steps"]), 2 * batch),
         steps_per_epoch=steps_per_epoch,
         seed=settings["seed"],
         sac=SACConfig(batch_size=batch, init_alpha=0.1),
@@ -143,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     say(f"training the stabiliser on {settings['sea']} seas: {config.num_envs} envs, {config.total_env_steps} "
         f"transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
     first_epoch = len(rows)
+    last_save = time.perf_counter()
     try:
         for epoch in range(first_epoch, config.num_epochs):
             tick = time.perf_counter()
@@ -167,8 +171,12 @@ def main(argv: list[str] | None = None) -> int:
             say(f"epoch {epoch + 1}/{config.num_epochs}  {row['env_steps']} steps  {row['steps_per_s']:.0f} steps/s  "
                 f"efficacy {row['efficacy_pct']:.1f} %  below 1 deg {row['below_1deg_pct']:.1f} %  "
                 f"Nest {nest:.3f} deg  non-finite {row['nonfinite_total']}  ETA {eta:.0f} s")
-            if (epoch + 1) % CHECKPOINT_EVERY == 0:
+            if time.perf_counter() - last_save > CHECKPOINT_SECONDS:
                 save()
+                last_save = time.perf_counter()
+            if args.max_minutes and time.perf_counter() - start > 60.0 * args.max_minutes:
+                say(f"stopping at the {args.max_minutes:g}-minute limit after {row['env_steps']} steps")
+                break
     except KeyboardInterrupt:
         save()
         say(f"interrupted: checkpoint saved; continue with python train.py --resume {folder}")

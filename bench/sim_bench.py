@@ -21,7 +21,7 @@ import jax.numpy as jnp
 from mujoco import mjx
 
 from nest_mjx.simulator import Simulator, locked_command
-from waves import field_at, sample_sea_states
+from waves import sample_sea_states
 
 
 def _timed(fn, *args) -> tuple[float, float]:
@@ -50,11 +50,11 @@ def bench(sim: Simulator, batch: int, steps: int) -> dict:
     @jax.jit
     def waves_only(spectrum):
         def body(acc, i):
-            return acc + field_at(cfg.grid, spectrum, i * cfg.control_dt, slopes=False).channels[:, 0, 0, 0], None
+            return acc + sim.wave_heads(spectrum, i * cfg.control_dt).channels[:, 0, 0, 0], None
 
         return jax.lax.scan(body, jnp.zeros(batch), jnp.arange(steps))[0]
 
-    heights = jax.jit(lambda spec: field_at(cfg.grid, spec, 0.0, slopes=False))(state.spectrum)
+    heights = jax.jit(lambda spec: sim.wave_heads(spec, 0.0))(state.spectrum)
 
     @jax.jit
     def wrench_only(state, heights):

@@ -2,7 +2,7 @@
 
 Body frame: x forward (bow), y port, z up, origin at the vessel's centre of mass
 (the whole floating vessel, Nest included). The mesh is the two demihulls only: the
-cross-deck and the Nest sit ~0.2 m above the water and are not part of the buoyant
+cross-deck and the Nest sit ~0.5 m above the water and are not part of the buoyant
 volume (their windage is in `hydrostatics.WindParams`).
 
 Each demihull is a loft of one multi-chine section (a 15 deg deadrise bottom, a bilge
@@ -37,49 +37,58 @@ from nest_mjx.hydrostatics import GRAVITY, RHO_WATER, clip_triangles
 
 @dataclass(frozen=True)
 class HullParams:
-    """Nest USV: a 2 m twin-hull catamaran with the 3-RPU Nest on its deck.
+    """Nest USV: a 5 m twin-hull catamaran with the 3-RPU Nest on its deck.
 
     Geometry (m):
-      length 2.0        overall length of each demihull (= LOA)
-      beam_overall 1.2  outside-to-outside beam; demihull centrelines 0.92 m apart
-      hull_beam 0.28    maximum beam of each demihull
-      depth 0.35        keel to deck (sheer) at midship
-      bow_rocker 0.08   keel rise at the bow tip (the stem is cut back, not plumb)
+      length 5.0        overall length of each demihull (= LOA)
+      beam_overall 3.0  outside-to-outside beam; demihull centrelines 2.3 m apart
+      hull_beam 0.70    maximum beam of each demihull
+      depth 0.875       keel to deck (sheer) at midship
+      bow_rocker 0.20   keel rise at the bow tip (the stem is cut back, not plumb)
       section_offsets   port half-section from the keel (0, 0) up to the deck edge, as
                         (y / half-width, height / keel-to-deck depth): the chine points
                         (0.55, 0.06) 15 deg deadrise, (0.92, 0.22) bilge, (1.0, 0.45)
                         near-vertical topsides, (1.0, 1.0) deck edge
       bow_exponent 2.0       b(x) = b0 (1 - xi^2) forward: a fine bow, ~16 deg half-entrance
       stern_exponent 4.0     b(x) = b0 sqrt(1 - xi^4) aft: full and rounded
-    Mass (a small research USV of this size with batteries and a 3-RPU Nest):
-      mass 75 kg = two rotomoulded demihulls 2 x 11, cross-deck and frame 10,
-      LiFePO4 batteries 2 x 7 (in the hulls), four thrusters 4 x 2, electronics and
-      GPS/IMU mast 6, Nest (base, three actuators, top plate, pad) 15.
-      kg 0.30: CoM height above the keel; batteries low in the hulls, the Nest and deck
-      above the 0.35 m sheer put it ~0.18 m above the waterline (a catamaran's huge
-      transverse BM, ~2.4 m, makes that fine).
+    Size: the paper does not give its USV's. A boat that carries a ~1 m landing pad, its
+    drone and a day of batteries offshore is a 4-6 m survey catamaran, and the size is
+    what the paper's deck tilt pins down (bench/calibrate_deck.py): a 2 m hull contours
+    the calm sea's 3.6 m waves (locked deck 2.1 deg against the paper's 0.62), a 6 m one
+    smooths them too much (0.39 deg); 5 m lands all three sea states within the paper's
+    +-25 %. Every dimension is the earlier 2 m design times 2.5 under Froude scaling
+    (lengths x 2.5, masses x 2.5^3, periods x sqrt(2.5)), so the hydrostatic shape, the
+    damping ratios and the control bandwidths carry over.
+    Mass (a small survey USV of this size with batteries and the Nest):
+      mass 1170 kg = two GRP demihulls 2 x 170, cross-deck and frame 160, LiFePO4
+      batteries 2 x 150 (low in the hulls), four thrusters 4 x 15, electronics and
+      GPS/IMU mast 45, Nest (base, three actuators, top plate, pad) 15 (the Nest is not
+      scaled), payload and ballast 250.
+      kg 0.75: CoM height above the keel; batteries low in the hulls, deck structure
+      above the 0.875 m sheer put it ~0.45 m above the waterline (a catamaran's huge
+      transverse BM, ~6 m, makes that fine).
       The longitudinal CoM is not a parameter: it is put over the centre of buoyancy.
-      Radii of gyration about the CoM: roll 0.42 (the demihulls at +-0.46 m carry
-      most of the mass), pitch 0.50 (mass spread over 2 m, concentrated amidships),
-      yaw 0.60 (~sqrt(k_roll^2 + k_pitch^2) for a flat distribution, minus the Nest's
+      Radii of gyration about the CoM: roll 1.05 (the demihulls at +-1.15 m carry
+      most of the mass), pitch 1.25 (mass spread over 5 m, concentrated amidships),
+      yaw 1.50 (~sqrt(k_roll^2 + k_pitch^2) for a flat distribution, minus the deck's
       height).
     Mesh resolution: `stations` sections per demihull (cosine spaced) times `refine`;
     each section polygon has 9 corners, and `refine` splits its segments as well.
     """
 
-    length: float = 2.0
-    beam_overall: float = 1.2
-    hull_beam: float = 0.28
-    depth: float = 0.35
-    bow_rocker: float = 0.08
+    length: float = 5.0
+    beam_overall: float = 3.0
+    hull_beam: float = 0.70
+    depth: float = 0.875
+    bow_rocker: float = 0.20
     section_offsets: tuple[tuple[float, float], ...] = ((0.55, 0.06), (0.92, 0.22), (1.0, 0.45), (1.0, 1.0))
     bow_exponent: float = 2.0
     stern_exponent: float = 4.0
-    mass: float = 75.0
-    kg: float = 0.30
-    radius_roll: float = 0.42
-    radius_pitch: float = 0.50
-    radius_yaw: float = 0.60
+    mass: float = 1170.0
+    kg: float = 0.75
+    radius_roll: float = 1.05
+    radius_pitch: float = 1.25
+    radius_yaw: float = 1.50
     stations: int = 14
     rho: float = RHO_WATER
 

@@ -4,14 +4,15 @@ Every function here has fixed shapes and is jit/vmap/grad-safe, so the same code
 once per physics substep for thousands of sea states at once.
 
 Model (what is in):
-  * Hydrostatic pressure p = rho g depth on every hull triangle, where `depth` is the
-    local water-surface height above the vertex (sampled from the wave field by the
-    caller). Each triangle is clipped against the waterline (depth = 0, linear along
-    the edges) into at most two sub-triangles, and the pressure, linear over each
-    sub-triangle, is integrated *exactly* (force and first moment). In flat water this
-    is exact Archimedes buoyancy and its metacentric righting moment for the
-    polyhedral hull; in waves it is the "hydrostatic Froude-Krylov" force of the
-    undisturbed local surface.
+  * Pressure p = rho g depth on every hull triangle, where `depth` is the pressure head
+    at the vertex: the wave's head there minus the vertex height (the caller samples
+    it; `Simulator.hull_wrench` takes the surface height at the waterline, decaying
+    toward each mode's exp(-k T) at the keel depth T, the Smith effect). Each triangle
+    is clipped against the waterline (depth = 0, linear along the edges) into at most
+    two sub-triangles, and the pressure, linear over each sub-triangle, is integrated
+    *exactly* (force and first moment). In flat water this is exact Archimedes
+    buoyancy and its metacentric righting moment for the polyhedral hull; in waves it
+    is the Froude-Krylov force of the undisturbed incident wave.
   * Linear + quadratic damping of the body's motion relative to the water, in the body
     frame, scaled by how wet the hull is. It stands in for viscous drag and for the
     radiation damping that is not modelled (see `DampingParams`).
@@ -19,24 +20,22 @@ Model (what is in):
 
 Integration with MuJoCo: recompute the wrench from the current state before EVERY
 physics step and use the semi-implicit `Euler` (or `implicitfast`) integrator. Measured
-on the hull free-rolling 5 deg without damping (tests/test_hull_hydrostatics.py): the
+on the earlier 2 m hull free-rolling 5 deg without damping (tests/test_hull_hydrostatics.py): the
 roll amplitude stays at 5.00 deg over 30 s (the energy oscillates +-3 %, the
-symplectic scheme's signature at w dt = 0.055, with no drift); holding the wrench over
+symplectic scheme's signature, with no drift); holding the wrench over
 4 steps (a 50 Hz update) capsizes the hull within 30 s (18.7 deg after 3 s); `RK4`
 holds `xfrc_applied` over its four stages and is unstable the same way (28 deg
 after 12 s).
 
-Left out, deliberately (all matter more for big ships than for a 2 m catamaran whose
-natural periods are well below the wave periods, but they are real):
+Left out, deliberately (all matter more for big ships than for a 5 m catamaran whose
+natural periods, ~1 s, are well below the wave periods, 1.5-4.6 s, but they are real):
   * added mass (the hull accelerates water too; heave/roll/pitch periods here are those
     of the dry mass, so they come out shorter than a tank test would give),
   * radiation damping (waves made by the hull's own motion; only lumped into the
     linear damping coefficients),
-  * the depth decay of the wave pressure, exp(k z) under a crest (full Froude-Krylov);
-    the pressure here is hydrostatic below the *local* surface, which overstates the
-    wave part at the keel by 1 / exp(-k T): ~14 % for a 5 m wave, ~40 % for 1.5 m,
-  * diffraction and all dynamic pressure (the hull does not disturb the waves; no
-    Bernoulli term from orbital velocities, no slamming, no planing lift).
+  * diffraction and all dynamic pressure beyond linear Froude-Krylov (the hull does
+    not disturb the waves; no Bernoulli term from orbital velocities, no slamming, no
+    planing lift).
 """
 
 from __future__ import annotations
@@ -148,27 +147,30 @@ class DampingParams:
     """Body-frame hull damping: F_i = -(lin_i + quad_i |v_i|) v_i for (surge, sway, heave, roll, pitch, yaw).
 
     Units: N s/m and N s^2/m^2 (translation), N m s/rad and N m s^2/rad^2 (rotation).
-    Sized for the default `HullParams` (75 kg; demihulls 0.92 m apart, waterline
-    ~1.9 m x 0.22 m each, A_wp 0.82 m^2, draft 0.12 m, GM_T 2.2 m, GM_L 2.4 m):
+    Sized for the default `HullParams` (1170 kg; demihulls 2.3 m apart, waterline
+    ~4.75 m x 0.55 m each, A_wp 5.1 m^2, draft 0.30 m, GM_T 5.5 m, GM_L 5.9 m); these are
+    the coefficients first sized for the 2 m design, Froude-scaled by 2.5 (linear
+    translation x 2.5^2.5, rotation x 2.5^4.5; quadratic translation x 2.5^2, rotation
+    x 2.5^5), which keeps every damping ratio:
       * linear heave/roll/pitch stand in for radiation damping, which is not modelled:
-        ~20 % of critical in heave (2 m w_n = 2 * 75 * 10.5 ~ 1580 -> 300) and
-        ~12-14 % in roll and pitch (critical 2 sqrt(m g GM I) ~ 290 and ~360 N m s ->
-        35, 50). Small hulls radiate strongly near their natural frequency; without
-        this the dry-mass model rings for tens of cycles after every wave group;
+        ~20 % of critical in heave (2 m w_n = 2 * 1170 * 6.6 ~ 15500 -> 3000) and
+        ~12-14 % in roll and pitch (critical 2 sqrt(m g GM I) ~ 17900 and ~22400 N m s
+        -> 2150, 3100). Small hulls radiate strongly near their natural frequency;
+        without this the dry-mass model rings for tens of cycles after every wave group;
       * quadratic terms are cross-flow drag 0.5 rho Cd A with Cd ~ 1: heave on the
-        waterplane (0.5 * 1025 * 0.82 ~ 420), sway on the underwater lateral area of
-        both hulls (~0.38 m^2 -> 200), surge on the frontal area with Cd ~ 0.3 plus
-        skin friction on ~1.45 m^2 wetted (~12); roll, pitch and yaw integrate the same
+        waterplane (0.5 * 1025 * 5.1 ~ 2600), sway on the underwater lateral area of
+        both hulls (~2.4 m^2 -> 1250), surge on the frontal area with Cd ~ 0.3 plus
+        skin friction on ~9 m^2 wetted (~75); roll, pitch and yaw integrate the same
         strip drag along the hull (velocity = rate x lever arm, moment ~ lever^3):
-        roll 2 * 0.46^3 * 0.5 rho (A_wp / 2) ~ 40, pitch ~85, yaw ~50;
+        roll 2 * 1.15^3 * 0.5 rho (A_wp / 2) ~ 3900, pitch ~8300, yaw ~4900;
       * linear surge/sway/yaw are small (laminar skin friction at low speed) so that
         the position-hold controller sees a realistic, lightly damped plant.
     All terms are multiplied by the wet fraction (0 = out of the water, 1 = floating at
     rest), so a hull lifted clear of the water is undamped.
     """
 
-    linear: tuple[float, float, float, float, float, float] = (10.0, 40.0, 300.0, 35.0, 50.0, 10.0)
-    quadratic: tuple[float, float, float, float, float, float] = (12.0, 200.0, 420.0, 40.0, 85.0, 50.0)
+    linear: tuple[float, float, float, float, float, float] = (100.0, 400.0, 3000.0, 2150.0, 3100.0, 620.0)
+    quadratic: tuple[float, float, float, float, float, float] = (75.0, 1250.0, 2600.0, 3900.0, 8300.0, 4900.0)
     max_wet_fraction: float = 1.5  # cap: a hull pushed under does not get unbounded damping
 
 
@@ -203,23 +205,23 @@ def damping_wrench(
 class WindParams:
     """Quadratic wind drag of the above-water structure, F = 0.5 rho_air Cd A |v| v per body axis.
 
-    Areas for the default vessel (freeboard ~0.23 m, Nest ~0.6 m wide x ~0.3 m tall on
-    deck, cross-deck edge ~5 cm):
-      frontal (body x): two hull bows 2*0.28*0.23 + deck edge 1.2*0.05 + Nest 0.18 +
-        mast/electronics 0.05 ~ 0.42 m^2;
-      lateral (body y): windward hull side 1.9*0.23, half of the lee hull (shielded),
-        deck edge 2.0*0.05, Nest 0.18 ~ 0.94 m^2.
-    Cd = 1.0 (bluff bodies). The centre of effort sits ~0.15 m above the CoM. The wind
+    Areas for the default vessel (freeboard ~0.57 m, Nest ~0.6 m wide x ~0.3 m tall on
+    deck, cross-deck edge ~12 cm):
+      frontal (body x): two hull bows 2*0.7*0.57 + deck edge 3.0*0.12 + Nest 0.18 +
+        mast/electronics 0.3 ~ 1.65 m^2;
+      lateral (body y): windward hull side 4.75*0.57, half of the lee hull (shielded),
+        deck edge 5.0*0.12, Nest 0.18, mast 0.3 ~ 5.2 m^2.
+    Cd = 1.0 (bluff bodies). The centre of effort sits ~0.35 m above the CoM. The wind
     is given at the reference height of the sea state (U10); `height_factor` is the log
-    profile U(z)/U10 = ln(z/z0)/ln(10/z0) at the structure's mean height z ~ 0.5 m over
-    open sea (z0 = 2e-4 m): 0.72.
+    profile U(z)/U10 = ln(z/z0)/ln(10/z0) at the structure's mean height z ~ 1 m over
+    open sea (z0 = 2e-4 m): 0.79.
     """
 
     cd: float = 1.0
-    area_frontal: float = 0.42  # m^2, projected on the body y-z plane
-    area_lateral: float = 0.94  # m^2, projected on the body x-z plane
-    centre_of_effort: tuple[float, float, float] = (0.0, 0.0, 0.15)  # body frame, from the CoM
-    height_factor: float = 0.72
+    area_frontal: float = 1.65  # m^2, projected on the body y-z plane
+    area_lateral: float = 5.2  # m^2, projected on the body x-z plane
+    centre_of_effort: tuple[float, float, float] = (0.0, 0.0, 0.35)  # body frame, from the CoM
+    height_factor: float = 0.79
     rho_air: float = RHO_AIR
 
 

@@ -41,7 +41,7 @@ from nest_mjx.rotations import mat_from_rpy
 class NestGeometry:
     """Dimensions and drive limits of the 3-RPU Nest (SI units).
 
-    Defaults: a platform sized for a ~1 m landing pad on a ~2 m catamaran deck.
+    Defaults: a platform sized for a ~1 m landing pad on the catamaran's deck.
 
     - base_radius 0.30 m, platform_radius 0.30 m: equal radii, so the legs are
       vertical at the home pose (no parasitic motion at level, simplest stiff frame);

@@ -35,8 +35,10 @@ class LowLevelParams:
     cancels that velocity with gain 0.8 and pulls the heave setpoint back to mid-stroke
     with a 1.5 s time constant, so the stroke is spent on the wave band only.
     Position hold: 0.3 1/s position gain into a velocity setpoint capped at 0.5 m/s,
-    then 60 N per m/s (plus 10 N per m integral); heading 0.8 1/s into a yaw-rate setpoint
-    capped at 0.3 rad/s, then 30 N m per rad/s.
+    then 940 N per m/s (plus 156 N per m integral); heading 0.8 1/s into a yaw-rate
+    setpoint capped at 0.3 rad/s, then 2900 N m per rad/s. For the 1170 kg vessel
+    (yaw inertia ~2600 kg m^2) that is a ~0.8 1/s velocity loop and a ~1.1 1/s yaw-rate
+    loop.
     """
 
     max_rate: float = 0.6
@@ -45,12 +47,12 @@ class LowLevelParams:
     heave_centering_tau: float = 1.5
     pos_gain: float = 0.3
     max_speed: float = 0.5
-    vel_gain: float = 60.0
-    vel_integral_gain: float = 10.0
-    max_integral: float = 40.0  # N, anti-windup of the velocity loop's integrator
+    vel_gain: float = 940.0
+    vel_integral_gain: float = 156.0
+    max_integral: float = 625.0  # N, anti-windup of the velocity loop's integrator
     heading_gain: float = 0.8
     max_yaw_rate: float = 0.3
-    yaw_rate_gain: float = 30.0
+    yaw_rate_gain: float = 2900.0
 
 
 class NestSetpoint(NamedTuple):

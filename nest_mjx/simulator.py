@@ -25,7 +25,7 @@ import numpy as np
 import mujoco
 from mujoco import mjx
 
-from nest_mjx.hull import hull_mesh
+from nest_mjx.hull import hull_mesh, hydrostatic_properties
 from nest_mjx.hydrostatics import DampingParams, WindParams, damping_wrench, hydrostatic_wrench, wind_wrench
 from nest_mjx.kinematics import forward_kinematics, inverse_kinematics
 from nest_mjx.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
@@ -43,17 +43,34 @@ from nest_mjx.nest_mjcf import PLATE_BODY, SLIDE_JOINTS
 from nest_mjx.rotations import quat_from_rpy, quat_to_mat, rpy_from_quat, tilt
 from nest_mjx.sensing import BodyMotion, Readings, SensorState, init_sensors, sense
 from nest_mjx.vessel_mjcf import HULL_BODY, VesselConfig, vessel_model
-from waves import SeaState, WaveField, WaveGrid, WaveSpectrum, field_at, make_spectrum, sample_height, wrap_time
+from waves import (
+    SeaState,
+    WaveField,
+    WaveGrid,
+    WaveSpectrum,
+    field_at,
+    make_spectrum,
+    pressure_heads_at,
+    sample_channels,
+    sample_height,
+    wrap_time,
+)
 
-#: A per-substep force hook: (mjx.Data, height field of this env (1, 1, N, N) with its
-#: tile, SeaState of this env) -> extra xfrc_applied (nbody, 6). Rotors and gusts later.
+#: A per-substep force hook: (mjx.Data, wave field of this env (1, C, N, N) with its tile,
+#: channel 0 the surface height (read it with `sample_height`), SeaState of this env) ->
+#: extra xfrc_applied (nbody, 6). Rotors and gusts later.
 ForceHook = Callable[[mjx.Data, WaveField, SeaState], jax.Array]
 
 
 @jax.tree_util.register_static
 @dataclasses.dataclass(frozen=True)
 class SimConfig:
-    """Static simulator settings. Physics at 1 / vessel.timestep (200 Hz), control at 1 / control_dt (50 Hz)."""
+    """Static simulator settings. Physics at 1 / vessel.timestep (200 Hz), control at 1 / control_dt (50 Hz).
+
+    pressure_decay: the wave pressure decays with depth (linear theory, exp(-k d)) instead
+    of being hydrostatic under the local surface; see `Simulator.hull_wrench`. Needs
+    linear waves (grid choppiness 0).
+    """
 
     vessel: VesselConfig = VesselConfig()
     grid: WaveGrid = WaveGrid()
@@ -62,8 +79,11 @@ class SimConfig:
     damping: DampingParams = DampingParams()
     wind: WindParams = WindParams()
     force_hook: ForceHook | None = None
+    pressure_decay: bool = True
 
     def __post_init__(self) -> None:
+        if self.pressure_decay and self.grid.choppiness > 0.0:
+            raise ValueError("pressure_decay needs linear waves: set grid choppiness to 0 or pressure_decay=False")
         ratio = self.control_dt / self.vessel.timestep
         if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(f"control_dt={self.control_dt} must be a whole multiple of the timestep {self.vessel.timestep}")
@@ -112,6 +132,7 @@ class Simulator:
         vertices, faces = hull_mesh(config.vessel.hull, refine=config.vessel.hull_mesh_refine)
         self.hull_vertices = jnp.asarray(vertices)
         self.hull_faces = np.asarray(faces)
+        self.keel_depth = float(hydrostatic_properties(config.vessel.hull, vertices, faces).draft)
         self.hull_id = self.model.body(HULL_BODY).id
         self.plate_id = self.model.body(PLATE_BODY).id
         self.hull_qpos = int(self.model.jnt_qposadr[self.model.body_jntadr[self.hull_id]])
@@ -178,13 +199,30 @@ class Simulator:
         return jnp.stack([state.setpoint.roll - roll, state.setpoint.pitch - pitch])
 
     # --- forces ---------------------------------------------------------------------
-    def hull_wrench(self, data: mjx.Data, heights: WaveField, sea: SeaState) -> jax.Array:
-        """Hydrostatic + damping + wind wrench on the hull's CoM, (6,) world frame."""
+    def wave_heads(self, spectrum: WaveSpectrum, t: jax.Array) -> WaveField:
+        """The field hydrostatics reads: surface height, plus the pressure head at the keel depth when decaying."""
+        if self.config.pressure_decay:
+            return pressure_heads_at(self.config.grid, spectrum, t, (0.0, self.keel_depth))
+        return field_at(self.config.grid, spectrum, t, slopes=False)
+
+    def hull_wrench(self, data: mjx.Data, heads: WaveField, sea: SeaState) -> jax.Array:
+        """Hydrostatic + damping + wind wrench on the hull's CoM, (6,) world frame.
+
+        The pressure head at a hull vertex at height z (still water at z = 0) is
+        head(z) - z, where head is the wave's own head: the surface height at the
+        waterline and, with `pressure_decay`, blended linearly down to the exp(-k T)-damped
+        field at the keel depth T (below T it stays there). Each mode's exp(k z) is convex,
+        so the blend slightly overstates the head between waterline and keel. A vertex is
+        wet where its head is positive.
+        """
         hull = self.hull_motion(data)
         rot = quat_to_mat(hull.quat)
         vertices = self.hull_vertices @ rot.T + hull.pos
-        surface = sample_height(heights, vertices[None])[0]
-        depth = (surface - vertices[:, 2])[self.hull_faces]
+        heads_at = sample_channels(heads, vertices[None])[0]
+        head = heads_at[:, 0]
+        if self.config.pressure_decay:
+            head = head + (heads_at[:, 1] - head) * jnp.clip(-vertices[:, 2] / self.keel_depth, 0.0, 1.0)
+        depth = (head - vertices[:, 2])[self.hull_faces]
         com = hull.pos + rot @ self.hull_ipos
         force, torque = hydrostatic_wrench(vertices[self.hull_faces], depth, com)
         wet = force[2] / (self.vessel_mass * 9.81)
@@ -246,16 +284,16 @@ class Simulator:
         )
         spectrum = jax.tree.map(lambda x: x[None], state.spectrum)
         sea = jax.tree.map(lambda x: x[None], state.sea)
-        heights = field_at(cfg.grid, spectrum, state.time + 0.5 * dt, slopes=False)
+        heads = self.wave_heads(spectrum, state.time + 0.5 * dt)
 
         def substep(carry: tuple[mjx.Data, LegDriverState], _: None) -> tuple[tuple[mjx.Data, LegDriverState], None]:
             data, drivers = carry
             drivers, legs = step_leg_drivers(drivers, targets, cfg.vessel.timestep, geom)
             xfrc = jnp.zeros((self.model.nbody, 6), jnp.float32).at[self.hull_id].set(
-                self.hull_wrench(data, heights, state.sea)
+                self.hull_wrench(data, heads, state.sea)
             )
             if cfg.force_hook is not None:
-                xfrc = xfrc + cfg.force_hook(data, heights, sea)
+                xfrc = xfrc + cfg.force_hook(data, heads, sea)
             data = data.replace(ctrl=jnp.concatenate([thrust, legs]), xfrc_applied=xfrc)
             return (mjx.step(self.mjx_model, data), drivers), None
 

@@ -65,13 +65,15 @@ Stabiliser = Callable[[Any, StabiliserObs, Any], tuple[Command, Any]]
 class PidGains(NamedTuple):
     """Feedback on the platform's measured world attitude, in rad/s of setpoint rate per rad.
 
-    Hand-set so far (bandwidth well inside the ~60 ms actuator lag); the honest tuning is
-    `bench/tune_baselines.py`, a grid on seas and seeds the evaluation never sees, still to
-    be run on a GPU. Because the command is a rate integrated into the setpoint, `kp` acts
-    as the loop's bandwidth (1/s).
+    Because the command is a rate integrated into the setpoint, `kp` acts as the loop's
+    bandwidth (1/s). Tuned on seas and seeds the evaluation never sees
+    (`bench/tune_baselines.py`; on the CPU with its grid cut to kp 6-64 x ki 0-6 at
+    kd 0.05 and two tuning directions): the score (mean Nest / deck tilt over the three
+    sea states) falls from 0.44 at kp 10 to 0.16 at kp 45 and rises again by kp 64, where
+    the ~60 ms actuator lag eats the phase margin.
     """
 
-    kp: float = 6.0
+    kp: float = 45.0
     ki: float = 2.0
     kd: float = 0.05
 
@@ -80,13 +82,15 @@ class FeedforwardGains(NamedTuple):
     """Inverse kinematics of the measured vessel attitude, led by the actuator lag, plus feedback.
 
     lead 0.065 s: the leg drivers' lag (0.03 s) plus the servo's ramp lag (0.033 s);
-    track 0.5: fraction of the setpoint error closed each control step; feedback on the
-    platform's world attitude removes what the vessel estimate gets wrong (1/s). Set from
-    the model, not yet swept (`bench/tune_baselines.py`).
+    track: fraction of the setpoint error closed each control step; feedback on the
+    platform's world attitude removes what the vessel estimate gets wrong (1/s). Swept on
+    the tuning seas (`bench/tune_baselines.py`, on the CPU over lead 0.065/0.1 x track
+    0.5/0.8 x feedback 1/3): the model's lead, track 0.8 and feedback 1 score best (0.13,
+    against 0.23 for track 0.5).
     """
 
     lead: float = 0.065
-    track: float = 0.5
+    track: float = 0.8
     feedback: float = 1.0
 
 

@@ -19,6 +19,8 @@ import numpy as np
 from nest_mjx.simulator import Simulator
 from nest_mjx.stabilisers import Stabiliser, baseline, observe
 from waves import SeaState
+from waves.sea_state import FETCH_M
+from waves.spectra import eckv_omega_c_from_fetch
 
 CONTROLLERS = ("locked", "pid", "feedforward", "sac")
 
@@ -30,12 +32,12 @@ def default_simulator() -> Simulator:
 
 
 def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np.ndarray) -> SeaState:
-    """Fully developed ECKV sea states whose wave phases come from the given integer seeds."""
+    """The trials' ECKV sea states (fetch-limited, `waves.sea_state.FETCH_M`), wave phases from integer seeds."""
     wind = np.asarray(wind_speed, np.float32)
     return SeaState(
         wind_speed=jnp.asarray(wind),
         wind_direction=jnp.deg2rad(jnp.asarray(wind_direction_deg, jnp.float32)),
-        omega_c=jnp.full(wind.shape, 0.84, jnp.float32),
+        omega_c=eckv_omega_c_from_fetch(jnp.asarray(wind), FETCH_M),
         key=jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.uint32)),
     )
 

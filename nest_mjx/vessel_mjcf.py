@@ -40,8 +40,9 @@ class VesselConfig:
     Physics: 200 Hz (timestep 5 ms), Newton solver with 4 iterations (the closed chain
     needs 2-4, see `nest_mjcf`), semi-implicit Euler (RK4 would hold `xfrc_applied`
     over its stages and pump energy into the hull, see `hydrostatics`).
-    Thrusters: 40 N each (a T200-class thruster at ~16 V), 0.85 m fore/aft and 0.46 m
-    to the side of the centre of mass, at the waterline.
+    Thrusters: 600 N each (a ~2 kW electric pod; 40 N, a T200, on the 2 m design,
+    Froude-scaled), 2.1 m fore/aft and 1.15 m to the side of the centre of mass, at
+    the waterline.
     """
 
     hull: HullParams = HullParams()
@@ -50,9 +51,9 @@ class VesselConfig:
     timestep: float = 0.005
     solver_iterations: int = 4
     solver_ls_iterations: int = 8
-    thrust_max: float = 40.0
-    thruster_arm_x: float = 0.85
-    thruster_arm_y: float = 0.46
+    thrust_max: float = 600.0
+    thruster_arm_x: float = 2.1
+    thruster_arm_y: float = 1.15
 
     @property
     def deck_z(self) -> float:
@@ -110,7 +111,7 @@ def vessel_spec(config: VesselConfig = VesselConfig()) -> mujoco.MjSpec:
     )
     hull.add_site(name=VESSEL_IMU_SITE, size=[0.02, 0.0, 0.0])
     ax, ay = config.thruster_arm_x, config.thruster_arm_y
-    waterline = -config.hull.kg + 0.1
+    waterline = -config.hull.kg + 0.25
     placements = {
         "thruster_bow": ([ax, 0.0, waterline], [0.0, 1.0, 0.0]),
         "thruster_stern": ([-ax, 0.0, waterline], [0.0, 1.0, 0.0]),

@@ -9,6 +9,7 @@ from mujoco import mjx
 
 from nest_mjx import hull
 from nest_mjx import hydrostatics as hs
+from waves.spectra import eckv_peak_wavenumber
 
 RHO, G = hs.RHO_WATER, hs.GRAVITY
 wrench = jax.jit(hs.hydrostatic_wrench)
@@ -82,7 +83,8 @@ def test_hull_floats_level_at_archimedes_draft(vessel):
     weight = params.mass * G
     assert abs(force[2] - weight) < 1e-4 * weight
     assert np.abs(force[:2]).max() < 1e-4 * weight
-    assert np.abs(torque).max() < 1e-3  # N m, against a roll stiffness of ~1600 N m/rad
+    stiffness = weight * props.gm_t  # N m/rad, ~63 kN m/rad
+    assert np.abs(torque).max() < 1e-6 * stiffness  # a level trim error under 1e-6 rad
 
 
 def test_hull_righting_moments_match_metacentric_heights(vessel):
@@ -105,13 +107,15 @@ def test_refinement_changes_draft_and_gm_by_under_two_percent(vessel):
         assert abs(b - c) < abs(a - c), f"{name} does not converge"
 
 
-def test_natural_periods_are_short_against_the_waves(vessel):
+def test_natural_periods_are_below_the_wave_periods(vessel):
     params, _, _, props = vessel
     t = hull.natural_periods(params, props)
     np.testing.assert_allclose(t.heave, 2 * np.pi * np.sqrt(params.mass / (RHO * G * props.waterplane_area)))
     np.testing.assert_allclose(t.roll, 2 * np.pi * params.radius_roll / np.sqrt(G * props.gm_t))
-    # A 2 m catamaran contours even calm-sea waves (peak ~1.5 s): all periods well below.
-    assert max(t.heave, t.roll, t.pitch) < 1.0 and min(t.heave, t.roll, t.pitch) > 0.3
+    # The 5 m catamaran's ~1 s periods sit below even the calm sea's 1.5 s peak period:
+    # it follows the waves long enough to tilt it instead of resonating with them.
+    calm_peak_period = 2 * np.pi / np.sqrt(G * float(eckv_peak_wavenumber(2.0)))
+    assert max(t.heave, t.roll, t.pitch) < 0.75 * calm_peak_period and min(t.heave, t.roll, t.pitch) > 0.5
 
 
 # --- exact integration ---------------------------------------------------------------
@@ -121,7 +125,7 @@ def test_natural_periods_are_short_against_the_waves(vessel):
 def test_submerged_closed_mesh_gets_exact_archimedes_at_any_depth(vessel, level):
     _, v, f, _ = vessel
     quat = quat_axis_angle([0.3, -0.5, 0.8], 0.7)
-    pos = np.array([1.0, -2.0, -0.5], np.float32)
+    pos = np.array([1.0, -2.0, -3.0], np.float32)  # the 5 m hull's far corner is < 3 m from its CoM
     tri = hs.mesh_world(v, f, jnp.asarray(pos), jnp.asarray(quat))
     world_v = v.astype(np.float64) @ np.asarray(hs.quat_to_mat(jnp.asarray(quat)), np.float64).T + pos
     assert np.asarray(tri[..., 2]).max() < level  # fully submerged

@@ -55,7 +55,7 @@ def test_grid_truncation_loses_little_hs(name: str) -> None:
     sea, _ = _spectrum(name, seeds=1)
     variance, _ = directional_variance(GRID, sea)
     grid_hs = 4.0 * np.sqrt(float(jnp.sum(variance)))
-    full_hs = float(spectra.significant_wave_height(spectra.eckv(K_FINE, waves.PRESETS[name]), K_FINE))
+    full_hs = float(spectra.significant_wave_height(spectra.eckv(K_FINE, waves.PRESETS[name], sea.omega_c[0]), K_FINE))
     assert 0.97 * full_hs < grid_hs <= full_hs * 1.001
 
 

@@ -1,9 +1,9 @@
 """The Tessendorf FFT wave field, batched over a leading sea-state axis.
 
 Each sea state gets its own periodic N x N tile of side L = max(peak_wavelengths x
-lambda_p, min_tile_m), so every preset is resolved alike (cells of lambda_p / 21 at the
-default 64 x 3) instead of a calm sea falling between the nodes of a grid sized for a
-rough one. With the directional spectrum Psi(k) = S(|k|) D(theta) / |k|:
+lambda_p, min_tile_m), so the seas are resolved alike (cells of lambda_p / 21 at the
+default 64 x 3 above the minimum tile) instead of a calm sea falling between the nodes
+of a grid sized for a rough one. With the directional spectrum Psi(k) = S(|k|) D(theta) / |k|:
 
     h0(k)   = sqrt(Psi(k) dk^2 / 2) (xi_r + i xi_i) / sqrt(2),   xi ~ N(0, 1)
     h(k, t) = h0(k) e^{-i w t} + conj(h0(-k)) e^{+i w t},        w = sqrt(g |k|)
@@ -42,15 +42,15 @@ SPREADINGS = ("eckv", "cos_2s")
 class WaveGrid:
     """Static settings of the FFT tile and of the spectrum it is filled from.
 
-    Defaults: 64 x 64 cells over 3 peak wavelengths (rough: 98 m tile, 1.5 m cells;
-    moderate: 44 m, 0.7 m; calm: 11 m, 0.17 m), ECKV spectrum with ECKV spreading
-    folded downwind, linear (non-choppy) waves.
+    Defaults: 64 x 64 cells over 3 peak wavelengths, at least 4 lengths of the 5 m
+    hull (rough: 98 m tile, 1.5 m cells; moderate: 44 m, 0.7 m; calm: 20 m, 0.31 m),
+    ECKV spectrum with ECKV spreading folded downwind, linear (non-choppy) waves.
     """
 
     n: int = 64
     peak_wavelengths: float = 3.0
-    min_tile_m: float = 8.0
-    body_length_m: float = 2.0  # the floating body the tile must comfortably hold
+    min_tile_m: float = 20.0
+    body_length_m: float = 5.0  # the floating body the tile must comfortably hold
     repeat_period_s: float = 2048.0
     choppiness: float = 0.0
     spectrum: str = "eckv"
@@ -200,20 +200,44 @@ def field_at(grid: WaveGrid, spectrum: WaveSpectrum, t: jax.Array, slopes: bool 
     `t` is a scalar or (B,); it is wrapped into the repeat period first. `slopes=False`
     transforms the height channel alone (a third of the work): what hydrostatics needs.
     """
-    n = grid.n
-    kx, ky, kmag, valid = _wavevectors(n, spectrum.tile, half=True)
-    cycles = dispersion_cycles(grid, kmag)
-    t = jnp.broadcast_to(wrap_time(jnp.asarray(t, jnp.float32), grid), spectrum.tile.shape)
-    frac = jnp.mod(cycles * (t / grid.repeat_period_s)[:, None, None], 1.0)
-    rotor = jnp.exp(-2j * jnp.pi * frac)
-    h = spectrum.h0 * rotor + spectrum.h0_neg_conj * jnp.conj(rotor)
+    kx, ky, kmag, valid = _wavevectors(grid.n, spectrum.tile, half=True)
+    h = _amplitudes_at(grid, spectrum, kmag, t)
     spectra = [h, 1j * kx * h, 1j * ky * h] if slopes else [h]
     if slopes and grid.choppiness > 0.0:
         inv_k = jnp.where(valid, 1.0 / jnp.maximum(kmag, 1e-6), 0.0)
         spectra += [-1j * grid.choppiness * kx * inv_k * h, -1j * grid.choppiness * ky * inv_k * h]
-    stacked = jnp.stack(spectra, axis=1)
-    channels = jnp.fft.irfft2(stacked, s=(n, n), axes=(-2, -1)) * (n * n)
-    return WaveField(channels=channels.astype(jnp.float32), tile=spectrum.tile)
+    return _to_real_space(grid, spectra, spectrum.tile)
+
+
+def pressure_heads_at(grid: WaveGrid, spectrum: WaveSpectrum, t: jax.Array, depths: tuple[float, ...]) -> WaveField:
+    """The wave's pressure head at fixed depths below the mean surface, one channel per depth (m of water).
+
+    Linear theory: under a mode of amplitude a, the dynamic pressure at depth d is
+    rho g a exp(-k d) cos(...), so channel i is the height field with every mode damped by
+    exp(-k depths[i]); depth 0 gives the surface height itself. Hydrostatics blends
+    these so that the short waves, which die out within a fraction of their length,
+    push on the keel less than on the waterline (the Smith effect). Linear waves only:
+    the channels carry no horizontal displacement.
+    """
+    _, _, kmag, _ = _wavevectors(grid.n, spectrum.tile, half=True)
+    h = _amplitudes_at(grid, spectrum, kmag, t)
+    return _to_real_space(grid, [h * jnp.exp(-kmag * d) for d in depths], spectrum.tile)
+
+
+def _amplitudes_at(grid: WaveGrid, spectrum: WaveSpectrum, kmag: jax.Array, t: jax.Array) -> jax.Array:
+    """Complex height amplitudes h(k, t) = h0 e^{-i w t} + conj(h0(-k)) e^{i w t} on the half plane."""
+    cycles = dispersion_cycles(grid, kmag)
+    t = jnp.broadcast_to(wrap_time(jnp.asarray(t, jnp.float32), grid), spectrum.tile.shape)
+    frac = jnp.mod(cycles * (t / grid.repeat_period_s)[:, None, None], 1.0)
+    rotor = jnp.exp(-2j * jnp.pi * frac)
+    return spectrum.h0 * rotor + spectrum.h0_neg_conj * jnp.conj(rotor)
+
+
+def _to_real_space(grid: WaveGrid, spectra: list[jax.Array], tile: jax.Array) -> WaveField:
+    """Inverse real FFT of half-plane spectra (each (B, N, N//2+1)) into a (B, C, N, N) field."""
+    n = grid.n
+    channels = jnp.fft.irfft2(jnp.stack(spectra, axis=1), s=(n, n), axes=(-2, -1)) * (n * n)
+    return WaveField(channels=channels.astype(jnp.float32), tile=tile)
 
 
 __all__ = [
@@ -229,6 +253,7 @@ __all__ = [
     "dispersion_cycles",
     "field_at",
     "make_spectrum",
+    "pressure_heads_at",
     "tile_length",
     "wrap_time",
 ]

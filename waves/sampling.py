@@ -75,4 +75,12 @@ def sample_height(field: WaveField, points: jax.Array) -> jax.Array:
     return jax.vmap(one)(field.channels, field.tile, points[..., :2])
 
 
-__all__ = ["CHOPPY_ITERATIONS", "sample_height", "sample_surface"]
+def sample_channels(field: WaveField, points: jax.Array) -> jax.Array:
+    """Every channel (B, P, C) of a linear (non-choppy) field under world points (B, P, 2 or 3).
+
+    For fields whose channels are all heights of one kind, e.g. `pressure_heads_at`.
+    """
+    return jax.vmap(lambda ch, tile, xy: _bilinear(ch, tile / ch.shape[-1], xy))(field.channels, field.tile, points[..., :2])
+
+
+__all__ = ["CHOPPY_ITERATIONS", "sample_channels", "sample_height", "sample_surface"]

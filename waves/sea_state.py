@@ -4,6 +4,13 @@ Convention: `wind_direction` (radians) is the direction the wind blows and the w
 travel *toward*, counter-clockwise from the world +x axis. The vessel holds its bow on
 +x, so it is also the direction relative to the bow: 0 = following sea, 90 deg = beam
 sea from starboard. `wind_speed` is U10 (m/s at 10 m).
+
+Wave age: the presets, the paper's trials and the sampler's default are fetch-limited
+seas, Omega_c from ECKV's fetch law over `FETCH_M` = 100 km of open water (a coastal
+sea: calm 0.85, moderate 0.90, rough 1.0), not the fully developed 0.84 that a 6 m/s
+wind needs ~350 km and half a day to build. This is the sea-side half of the deck-tilt
+calibration (README, "Calibration"): with fully developed seas the locked deck of the
+5 m hull tilts 3.8 deg in rough seas against the paper's 2.97.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from waves.spectra import OMEGA_C_FULLY_DEVELOPED, OMEGA_C_RANGE
+from waves.spectra import OMEGA_C_RANGE, eckv_omega_c_from_fetch
 
 # Preset name -> U10 (m/s), as in the paper's table; `BANDS` are the ranges the
 # domain-randomising sampler draws from for that preset.
@@ -27,6 +34,7 @@ BANDS: dict[str, tuple[float, float]] = {
     "mixed": (1.5, 6.5),
 }
 PAPER_DIRECTIONS_DEG: tuple[float, ...] = (0.0, 22.5, 45.0, 67.5, 90.0)
+FETCH_M = 100_000.0  # open water upwind of the trials, m
 
 
 class SeaState(NamedTuple):
@@ -64,14 +72,20 @@ def make_sea_states(
     wind_speed: np.ndarray | float,
     wind_direction_deg: np.ndarray | float,
     key: jax.Array,
-    omega_c: np.ndarray | float = OMEGA_C_FULLY_DEVELOPED,
+    omega_c: np.ndarray | float | None = None,
 ) -> SeaState:
-    """Sea states from explicit winds (broadcast to one batch), one PRNG key each."""
-    u, d, oc = np.broadcast_arrays(
-        np.atleast_1d(np.asarray(wind_speed, np.float32)),
-        np.atleast_1d(np.asarray(wind_direction_deg, np.float32)),
-        np.atleast_1d(np.asarray(omega_c, np.float32)),
+    """Sea states from explicit winds (broadcast to one batch), one PRNG key each.
+
+    omega_c None: the fetch-limited sea of `FETCH_M` for each wind.
+    """
+    u, d = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(wind_speed, np.float32)), np.atleast_1d(np.asarray(wind_direction_deg, np.float32))
     )
+    if omega_c is None:
+        if not np.all(np.isfinite(u)) or np.any(u <= 0.0):
+            raise ValueError(f"wind_speed must be finite and > 0 m/s, got {u.min() if u.size else u}")
+        omega_c = np.asarray(eckv_omega_c_from_fetch(u, FETCH_M))
+    u, d, oc = np.broadcast_arrays(u, d, np.atleast_1d(np.asarray(omega_c, np.float32)))
     sea = SeaState(
         wind_speed=jnp.asarray(u),
         wind_direction=jnp.asarray(np.deg2rad(d), jnp.float32),
@@ -94,26 +108,30 @@ def sample_sea_states(
     batch: int,
     wind_range: tuple[float, float] = BANDS["mixed"],
     direction_range_deg: tuple[float, float] = (0.0, 90.0),
-    omega_c_range: tuple[float, float] = (OMEGA_C_FULLY_DEVELOPED, OMEGA_C_FULLY_DEVELOPED),
+    fetch_range_m: tuple[float, float] = (FETCH_M, FETCH_M),
 ) -> SeaState:
-    """Uniformly random sea states over ranges (domain randomisation); jit-safe."""
-    for name, (lo, hi) in (("wind_range", wind_range), ("omega_c_range", omega_c_range)):
+    """Uniformly random sea states over ranges (domain randomisation); jit-safe.
+
+    Wave age follows the wind and a fetch drawn log-uniformly from `fetch_range_m`.
+    """
+    for name, (lo, hi) in (("wind_range", wind_range), ("fetch_range_m", fetch_range_m)):
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
             raise ValueError(f"{name} must be finite with 0 < low <= high, got {(lo, hi)}")
-    if omega_c_range[0] < OMEGA_C_RANGE[0] or omega_c_range[1] > OMEGA_C_RANGE[1]:
-        raise ValueError(f"omega_c_range must lie inside {OMEGA_C_RANGE}, got {omega_c_range}")
-    k_u, k_d, k_o, k_s = jax.random.split(key, 4)
+    k_u, k_d, k_f, k_s = jax.random.split(key, 4)
     uniform = lambda k, lo, hi: jax.random.uniform(k, (batch,), jnp.float32, lo, hi)  # noqa: E731
+    wind = uniform(k_u, *wind_range)
+    fetch = jnp.exp(uniform(k_f, math.log(fetch_range_m[0]), math.log(fetch_range_m[1])))
     return SeaState(
-        wind_speed=uniform(k_u, *wind_range),
+        wind_speed=wind,
         wind_direction=jnp.deg2rad(uniform(k_d, *direction_range_deg)),
-        omega_c=uniform(k_o, *omega_c_range),
+        omega_c=eckv_omega_c_from_fetch(wind, fetch),
         key=jax.random.split(k_s, batch),
     )
 
 
 __all__ = [
     "BANDS",
+    "FETCH_M",
     "PAPER_DIRECTIONS_DEG",
     "PRESETS",
     "SeaState",

@@ -122,6 +122,19 @@ def jonswap(k: ArrayLike, wind_speed: ArrayLike, fetch: ArrayLike, gamma: ArrayL
     return _frequency_to_wavenumber(s_omega, k)
 
 
+def eckv_omega_c_from_fetch(wind_speed: ArrayLike, fetch_m: ArrayLike) -> jnp.ndarray:
+    """Inverse wave age of a fetch-limited sea (ECKV eq. 37): Omega_c = 0.84 tanh((X / X0)^0.4)^-0.75.
+
+    X = g x / U10^2 is the dimensionless fetch, X0 = 2.2e4; the result is clamped to
+    the fully developed 0.84 (the formula dips a hair below it at very long fetch).
+    A 6 m/s wind over 100 km of water gives 1.0, a 2 m/s wind 0.85.
+    """
+    u = jnp.asarray(wind_speed, jnp.float32)
+    x = GRAVITY * jnp.asarray(fetch_m, jnp.float32) / (u * u)
+    omega_c = OMEGA_C_FULLY_DEVELOPED * jnp.tanh((x / JONSWAP_FULLY_DEVELOPED_FETCH) ** 0.4) ** -0.75
+    return jnp.clip(omega_c, OMEGA_C_FULLY_DEVELOPED, OMEGA_C_RANGE[1])
+
+
 def significant_wave_height(spectrum_values: ArrayLike, k: ArrayLike) -> jnp.ndarray:
     """Hs = 4 sqrt(integral S dk), trapezoidal over the last axis of a sampled spectrum."""
     s = jnp.asarray(spectrum_values)
@@ -133,6 +146,7 @@ __all__ = [
     "OMEGA_C_RANGE",
     "eckv",
     "eckv_friction_velocity",
+    "eckv_omega_c_from_fetch",
     "eckv_peak_wavenumber",
     "jonswap",
     "pierson_moskowitz",
