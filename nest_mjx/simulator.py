@@ -315,9 +315,12 @@ class Simulator:
 
     # --- batched API ----------------------------------------------------------------
     def reset(self, key: jax.Array, sea: SeaState) -> SimState:
-        """Fresh envs, one per sea state (batched), vessel floating level at its still-water draft."""
+        """Fresh envs, one per sea state (batched), vessel floating level at its still-water draft.
+
+        `key` seeds the sensors: one PRNG key split over the batch, or one key per env (B, 2).
+        """
         spectrum = make_spectrum(self.config.grid, sea)
-        keys = jax.random.split(key, sea.wind_speed.shape[0])
+        keys = key if key.ndim == 2 else jax.random.split(key, sea.wind_speed.shape[0])
         return jax.vmap(self.reset_one)(keys, spectrum, sea)
 
     def step(self, state: SimState, command: Command) -> SimState:

@@ -31,6 +31,12 @@ def default_simulator() -> Simulator:
     return Simulator()
 
 
+SENSOR_STREAM = 0x5E50  # folded into a trial's sea key to seed its sensors
+#: XLA:CPU in jaxlib 0.10 deadlocks in a batched `mjx.step` somewhere between 192 and 256
+#: envs (every thread idle, the result never arrives); CPU trials run in chunks below that.
+CPU_CHUNK = 128
+
+
 def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np.ndarray) -> SeaState:
     """The trials' ECKV sea states (fetch-limited, `waves.sea_state.FETCH_M`), wave phases from integer seeds."""
     wind = np.asarray(wind_speed, np.float32)
@@ -57,7 +63,8 @@ def rollout_metrics(
     `params` are shared by every env, or one set per env when `per_env_params` (gain sweeps).
     """
     batch = sea.wind_speed.shape[0]
-    state = sim.reset(jax.random.PRNGKey(0), sea)  # sensor noise: the same for every controller
+    # Sensor noise from each trial's own seed: the same for every controller and batch.
+    state = sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)
     memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
     act = jax.vmap(stabiliser, in_axes=(0 if per_env_params else None, 0, 0))
     one_deg = jnp.deg2rad(1.0)
@@ -111,8 +118,16 @@ def run_trials(
     sim = default_simulator()
     stabiliser, params, memory = stabiliser if stabiliser is not None else baseline(controller, sim)
     dt = sim.config.control_dt
-    sea = sea_states(wind_speed, wind_direction_deg, seeds)
-    out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt))
+    n = len(seeds)
+    chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK)
+    padded = np.arange(-(-n // chunk) * chunk) % n  # whole chunks, one compiled shape
+    outs = []
+    for start in range(0, padded.size, chunk):
+        idx = padded[start : start + chunk]
+        sea = sea_states(np.asarray(wind_speed)[idx], np.asarray(wind_direction_deg)[idx], np.asarray(seeds)[idx])
+        out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt))
+        outs.append(jax.device_get(out))
+    out = {k: np.concatenate([o[k] for o in outs])[:n] for k in outs[0]}
     nonfinite = np.asarray(out["nonfinite"])
     nan_if_bad = lambda x: np.where(nonfinite, np.nan, np.asarray(x, np.float64))  # noqa: E731
     return {

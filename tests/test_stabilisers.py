@@ -8,6 +8,7 @@ import pytest
 
 from nest_mjx.rotations import mat_from_rpy
 from nest_mjx.stabilisers import levelling_setpoint
+from nest_mjx import trials
 from nest_mjx.trials import run_trials
 
 WINDS = np.repeat([2.0, 4.0, 6.0], 2)
@@ -33,6 +34,15 @@ def test_same_seas_for_every_controller(results) -> None:
     # The deck's own motion hardly depends on the Nest: every controller met the same waves.
     decks = np.stack([r["mean_deck_tilt_deg"] for r in results.values()])
     assert np.allclose(decks, decks[0], rtol=0.05)
+
+
+def test_trials_do_not_depend_on_batching(results, monkeypatch) -> None:
+    # CPU runs go in chunks (and pad the last one); seas and sensor noise come from each
+    # trial's own seed, so three trials in chunks of two match the six-trial batch.
+    monkeypatch.setattr(trials, "CPU_CHUNK", 2)
+    chunked = run_trials("locked", WINDS[:3], DIRECTIONS[:3], SEEDS[:3], warmup_s=5.0, scored_s=15.0)
+    for key in ("mean_deck_tilt_deg", "mean_nest_tilt_deg"):
+        np.testing.assert_allclose(chunked[key], results["locked"][key][:3], rtol=1e-3)
 
 
 def test_levelling_setpoint_cancels_vessel_attitude() -> None:
