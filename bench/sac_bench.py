@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
@@ -22,19 +21,7 @@ import jax.numpy as jnp
 from agents.replay import Transition, insert, replay_init, sample
 from agents.sac import SACConfig, sac_init, sac_update
 from nest_mjx.stabiliser_env import make_training_env
-
-
-def _best_seconds(fn, *args) -> tuple[float, float]:
-    """(compile seconds, best of three run seconds) of a jitted function."""
-    start = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - start
-    best = float("inf")
-    for _ in range(3):
-        start = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - start)
-    return first - best, best
+from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
 
 
 def env_step_seconds(num_envs: int, steps: int) -> dict:
@@ -43,7 +30,7 @@ def env_step_seconds(num_envs: int, steps: int) -> dict:
     state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(0), num_envs))
     action = jnp.zeros((num_envs, env.action_size))
     rollout = jax.jit(lambda s: jax.lax.scan(lambda s, _: (env.step(s, action), None), s, None, length=steps)[0].obs)
-    compile_s, run_s = _best_seconds(rollout, state)
+    compile_s, run_s = timed(rollout, state)
     return {"envs": num_envs, "ms_per_step": 1e3 * run_s / steps, "transitions_per_s": num_envs * steps / run_s,
             "compile_s": compile_s}
 
@@ -68,7 +55,7 @@ def update_seconds(batch_size: int, steps: int, obs_dim: int = 10, action_dim: i
         final = jax.lax.scan(body, train_state, jax.random.split(key, steps))[0]
         return final.actor, final.critic  # the learned weights, so no update is dead code
 
-    compile_s, run_s = _best_seconds(updates, train_state)
+    compile_s, run_s = timed(updates, train_state)
     return {"batch": batch_size, "ms_per_update": 1e3 * run_s / steps, "compile_s": compile_s}
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
@@ -22,19 +21,7 @@ from mujoco import mjx
 
 from nest_mjx.simulator import Simulator, locked_command
 from waves import sample_sea_states
-
-
-def _timed(fn, *args) -> tuple[float, float]:
-    """(compile seconds, best of three run seconds) of a jitted function."""
-    start = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - start
-    best = float("inf")
-    for _ in range(3):
-        start = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - start)
-    return first - best, best
+from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
 
 
 def bench(sim: Simulator, batch: int, steps: int) -> dict:
@@ -72,10 +59,10 @@ def bench(sim: Simulator, batch: int, steps: int) -> dict:
         step = jax.vmap(lambda d: mjx.step(sim.mjx_model, d))
         return jax.lax.scan(lambda d, _: (step(d), None), data, None, length=steps * cfg.substeps)[0].qpos
 
-    compile_full, t_full = _timed(rollout, state)
-    _, t_waves = _timed(waves_only, state.spectrum)
-    _, t_wrench = _timed(wrench_only, state, heights)
-    _, t_solver = _timed(solver_only, state.data)
+    compile_full, t_full = timed(rollout, state)
+    _, t_waves = timed(waves_only, state.spectrum)
+    _, t_wrench = timed(wrench_only, state, heights)
+    _, t_solver = timed(solver_only, state.data)
     physics_steps = batch * steps * cfg.substeps
     return {
         "batch": batch,
