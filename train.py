@@ -22,6 +22,7 @@ import time
 from nest_mjx.cli import OneLineParser, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
+CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (bench/cpu_batch_hang.py)
 EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
 CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)
 
@@ -51,6 +52,9 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
 
     gpu = jax.devices()[0].platform == "gpu"
     envs = args.envs or (1024 if gpu else 32)
+    if not gpu and envs > CPU_MAX_ENVS:
+        parser.error(f"--envs {envs}: on a CPU at most {CPU_MAX_ENVS} (XLA:CPU hangs in a wider batched mjx.step; "
+                     "bench/cpu_batch_hang.py)")
     steps = args.steps or (envs * 25_000 if gpu else 40_000)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")

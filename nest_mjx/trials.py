@@ -33,7 +33,8 @@ def default_simulator() -> Simulator:
 
 SENSOR_STREAM = 0x5E50  # folded into a trial's sea key to seed its sensors
 #: XLA:CPU in jaxlib 0.10 deadlocks in a batched `mjx.step` somewhere between 192 and 256
-#: envs (every thread idle, the result never arrives); CPU trials run in chunks below that.
+#: envs (every thread idle, the result never arrives; bench/cpu_batch_hang.py): CPU trials
+#: run in chunks below that (and train.py refuses more than 192 envs on a CPU).
 CPU_CHUNK = 128
 
 
@@ -138,4 +139,12 @@ def run_trials(
     }
 
 
-__all__ = ["CONTROLLERS", "default_simulator", "rollout_metrics", "rollout_metrics_jit", "run_trials", "sea_states"]
+__all__ = [
+    "CONTROLLERS",
+    "CPU_CHUNK",
+    "default_simulator",
+    "rollout_metrics",
+    "rollout_metrics_jit",
+    "run_trials",
+    "sea_states",
+]
