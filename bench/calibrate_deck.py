@@ -1,11 +1,16 @@
-"""Deck-tilt calibration sweep: the locked-platform deck tilt of hull variants vs the paper's table.
+"""Deck-tilt calibration sweep: the locked-platform deck tilt of vessel variants vs the paper's table.
 
-    python bench/calibrate_deck.py --scale 1.0 1.5 2.0 [--seeds 4] [--warmup 10] [--duration 30]
+    python bench/calibrate_deck.py --scale 0.4 0.8 1.0 1.2 [--seeds 4] [--warmup 10] [--duration 30]
 
-Each variant scales the default catamaran's dimensions by `scale` (mass by scale^3, so
-the draft scales with it; the Nest is unchanged) and runs the paper's 15 conditions with
-`--seeds` wave seeds each, platform locked, printing the mean deck tilt per sea state next
-to the paper's (0.62 / 2.11 / 2.97 deg).
+Each variant Froude-scales the default 5 m catamaran by `scale`: lengths x scale, masses
+x scale^3 (so the draft scales too), damping coefficients as the force and velocity
+scales demand (linear: translation x scale^2.5, rotation x scale^4.5; quadratic: x
+scale^2 and x scale^5, so every damping ratio is kept), thrust x scale^3 and the wave
+tile's minimum with the hull; the Nest is unchanged. It runs the paper's 15 conditions
+(fetch-limited seas, `waves.sea_state.FETCH_M`) with `--seeds` wave seeds each, platform
+locked, printing the mean deck tilt per sea state next to the paper's (0.62 / 2.11 /
+2.97 deg). Measured on the 2-core CPU with `--seeds 2 --warmup 8 --duration 20`: scale
+0.8 (a 4 m hull) 0.71 / 2.53 / 3.58 deg, scale 1.0 (5 m) 0.50 / 2.19 / 3.31 deg.
 """
 
 from __future__ import annotations
@@ -17,20 +22,33 @@ import time
 import numpy as np
 
 from nest_mjx.hull import HullParams
+from nest_mjx.hydrostatics import DampingParams
 from nest_mjx.simulator import SimConfig, Simulator
 from nest_mjx.stabilisers import baseline
 from nest_mjx.trials import rollout_metrics_jit, sea_states
 from nest_mjx.vessel_mjcf import VesselConfig
+from waves import WaveGrid
 
 PAPER_MEANS = {2.0: 0.62, 4.0: 2.11, 6.0: 2.97}
 
 
-def scaled_hull(scale: float) -> HullParams:
-    """The default hull with every length times `scale` and the mass times scale^3."""
-    base = HullParams()
+def scaled_config(scale: float) -> SimConfig:
+    """The default simulator with the vessel Froude-scaled by `scale` (the Nest unchanged)."""
+    hull, vessel, damping, grid = HullParams(), VesselConfig(), DampingParams(), WaveGrid()
     lengths = ("length", "beam_overall", "hull_beam", "depth", "bow_rocker", "kg", "radius_roll", "radius_pitch", "radius_yaw")
-    changes = {name: getattr(base, name) * scale for name in lengths}
-    return dataclasses.replace(base, mass=base.mass * scale**3, **changes)
+    hull = dataclasses.replace(hull, mass=hull.mass * scale**3, **{n: getattr(hull, n) * scale for n in lengths})
+    vessel = dataclasses.replace(
+        vessel, hull=hull, thrust_max=vessel.thrust_max * scale**3,
+        thruster_arm_x=vessel.thruster_arm_x * scale, thruster_arm_y=vessel.thruster_arm_y * scale,
+    )
+    linear = (2.5, 2.5, 2.5, 4.5, 4.5, 4.5)
+    quadratic = (2.0, 2.0, 2.0, 5.0, 5.0, 5.0)
+    damping = DampingParams(
+        linear=tuple(c * scale**e for c, e in zip(damping.linear, linear)),
+        quadratic=tuple(c * scale**e for c, e in zip(damping.quadratic, quadratic)),
+    )
+    grid = dataclasses.replace(grid, body_length_m=hull.length, min_tile_m=4.0 * hull.length)
+    return SimConfig(vessel=vessel, grid=grid, damping=damping)
 
 
 def main() -> None:
@@ -45,7 +63,7 @@ def main() -> None:
     seeds = np.arange(winds.size)
     for scale in args.scale:
         start = time.perf_counter()
-        sim = Simulator(SimConfig(vessel=VesselConfig(hull=scaled_hull(scale))))
+        sim = Simulator(scaled_config(scale))
         stabiliser, params, memory = baseline("locked", sim)
         dt = sim.config.control_dt
         out = rollout_metrics_jit(sim, stabiliser, params, memory, sea_states(winds, directions, seeds), round(args.warmup / dt), round(args.duration / dt))
