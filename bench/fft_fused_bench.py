@@ -42,7 +42,7 @@ except Exception as _exc:  # noqa: BLE001 - e.g. a jax without Pallas: report, d
     print(f"fft_fused_bench: cannot import waves.field_pallas ({type(_exc).__name__}: {_exc}); skipped")
     sys.exit(0)
 
-from waves_bench import _timed  # noqa: E402  (bench/ is on sys.path when run as a script)
+from timing import timed  # noqa: E402  (bench/ is on sys.path when run as a script)
 
 
 PEAK_GBPS = 3350.0  # H100 SXM HBM3
@@ -141,15 +141,15 @@ class Bench:
     def baseline(self, batch: int) -> dict:
         spec, _, _ = self.data(batch)
         run = _scan_steps(lambda s, t: field_at(self.grid, s, t).channels, batch, 3, self.steps)
-        first, best = _timed(run, spec)
-        return self.row("field_at (XLA + cuFFT)", batch, best, first - best, 0.0)
+        compile_s, best = timed(run, spec, repeats=5)
+        return self.row("field_at (XLA + cuFFT)", batch, best, compile_s, 0.0)
 
     def loop_overhead(self, batch: int) -> dict:
         """The scan itself with a trivial body: what every step above carries besides the field."""
         _, packed, _ = self.data(batch)
         run = _scan_steps(lambda p, t: (p.planes[:, :3, :1, :1] * t), batch, 3, self.steps)
-        first, best = _timed(run, packed)
-        return self.row("empty scan body (loop overhead)", batch, best, first - best, None)
+        compile_s, best = timed(run, packed, repeats=5)
+        return self.row("empty scan body (loop overhead)", batch, best, compile_s, None)
 
     def fused(self, batch: int, cfg: tuple, packed_input: bool = True) -> dict | None:
         spec, packed, reference = self.data(batch)
@@ -159,7 +159,7 @@ class Bench:
             one = jax.jit(lambda p: field_at_fused(self.grid, p, T_CHECK, **kwargs).channels)
             error = float(_relative_error(one(packed), reference))
             run = _scan_steps(lambda p, t: field_at_fused(self.grid, p, t, **kwargs).channels, batch, 3, self.steps)
-            first, best = _timed(run, packed if packed_input else spec)
+            compile_s, best = timed(run, packed if packed_input else spec, repeats=5)
         except Exception as exc:  # noqa: BLE001 - a benchmark reports and goes on
             message = (str(exc) or repr(exc)).strip().splitlines() or [""]
             print(f"  B={batch:6d}  {label:42s} FAILED: {type(exc).__name__}: {message[0][:300]}", flush=True)
@@ -167,7 +167,7 @@ class Bench:
                 self.failed = True
                 print("    " + "\n    ".join(traceback.format_exc().strip().splitlines()[-25:]), flush=True)
             return None
-        return self.row(label, batch, best, first - best, error)
+        return self.row(label, batch, best, compile_s, error)
 
 
 def main() -> None:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
@@ -21,19 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from waves import WaveGrid, field_at, make_spectrum, sample_sea_states, sample_surface
-
-
-def _timed(fn, *args, repeats: int = 5) -> tuple[float, float]:
-    """(compile + first run seconds, best-of-`repeats` run seconds)."""
-    start = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - start
-    runs = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        runs.append(time.perf_counter() - start)
-    return first, min(runs)
+from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
 
 
 def bench(grid: WaveGrid, batch: int, points: int, steps: int, dt: float = 0.02) -> dict:
@@ -58,8 +45,8 @@ def bench(grid: WaveGrid, batch: int, points: int, steps: int, dt: float = 0.02)
 
         return jax.lax.scan(body, jnp.zeros(batch), jnp.arange(steps))[0]
 
-    compile_f, t_f = _timed(fields, spectrum)
-    compile_s, t_s = _timed(fields_and_samples, spectrum, xy)
+    compile_f, t_f = timed(fields, spectrum, repeats=5)
+    compile_s, t_s = timed(fields_and_samples, spectrum, xy, repeats=5)
     n = grid.n
     bytes_min = batch * (2 * n * (n // 2 + 1) * 8 + 3 * n * n * 4)
     step_f, step_s = t_f / steps, t_s / steps

@@ -56,7 +56,8 @@ class HullParams:
     what the paper's deck tilt pins down (bench/calibrate_deck.py): a 2 m hull contours
     the calm sea's 3.6 m waves (locked deck 2.1 deg against the paper's 0.62), a 6 m one
     smooths them too much (0.39 deg); 5 m, with the depth decay of wave pressure and
-    fetch-limited seas (README, "Calibration"), lands all three sea states within +-25 %. Every dimension is the earlier 2 m design times 2.5 under Froude scaling
+    fetch-limited seas (README, "Calibration"), lands all three sea states within
+    +-25 %. Every dimension is the earlier 2 m design times 2.5 under Froude scaling
     (lengths x 2.5, masses x 2.5^3, periods x sqrt(2.5)), so the hydrostatic shape, the
     damping ratios and the control bandwidths carry over.
     Mass (a small survey USV of this size with batteries and the Nest):

@@ -69,7 +69,7 @@ class PidGains(NamedTuple):
     bandwidth (1/s). Tuned on seas and seeds the evaluation never sees
     (`bench/tune_baselines.py`; on the CPU with its grid cut to kp 6-64 x ki 0-6 at
     kd 0.05 and two tuning directions): the score (mean Nest / deck tilt over the three
-    sea states) falls from 0.44 at kp 10 to 0.16 at kp 45 and rises again by kp 64, where
+    sea states) falls from 0.39-0.44 at kp 10 to 0.16 at kp 45 and rises again by kp 64, where
     the ~60 ms actuator lag eats the phase margin.
     """
 

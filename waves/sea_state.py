@@ -81,9 +81,7 @@ def make_sea_states(
     u, d = np.broadcast_arrays(
         np.atleast_1d(np.asarray(wind_speed, np.float32)), np.atleast_1d(np.asarray(wind_direction_deg, np.float32))
     )
-    if omega_c is None:
-        if not np.all(np.isfinite(u)) or np.any(u <= 0.0):
-            raise ValueError(f"wind_speed must be finite and > 0 m/s, got {u.min() if u.size else u}")
+    if omega_c is None:  # a bad wind gives a bad omega_c too: validate_sea_state names the wind first
         omega_c = np.asarray(eckv_omega_c_from_fetch(u, FETCH_M))
     u, d, oc = np.broadcast_arrays(u, d, np.atleast_1d(np.asarray(omega_c, np.float32)))
     sea = SeaState(
