@@ -23,6 +23,7 @@ from nest_mjx.cli import OneLineParser, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (bench/cpu_batch_hang.py)
+SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per epoch beside the env metrics
 EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
 CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)
 
@@ -169,12 +170,14 @@ def main(argv: list[str] | None = None) -> int:
                 "deck_tilt_deg": deck,
                 "reward": float(m["reward"]),
                 "nonfinite_total": int(m["nonfinite_total"]),
+                **{k: float(m[k]) for k in SAC_DIAGNOSTICS},
             }
             rows.append(row)
             eta = (config.num_epochs - epoch - 1) * elapsed
             say(f"epoch {epoch + 1}/{config.num_epochs}  {row['env_steps']} steps  {row['steps_per_s']:.0f} steps/s  "
                 f"efficacy {row['efficacy_pct']:.1f} %  below 1 deg {row['below_1deg_pct']:.1f} %  "
-                f"Nest {nest:.3f} deg  non-finite {row['nonfinite_total']}  ETA {eta:.0f} s")
+                f"Nest {nest:.3f} deg  non-finite {row['nonfinite_total']}  alpha {row['alpha']:.2g}  "
+                f"entropy {row['entropy']:.2f}  Q {row['q_mean']:.1f}  ETA {eta:.0f} s")
             if time.perf_counter() - last_save > CHECKPOINT_SECONDS:
                 save()
                 last_save = time.perf_counter()

@@ -1,7 +1,9 @@
 """MLPs as plain pytrees: init and apply, the tanh-squashed Gaussian actor, and the stacked twin Q critics.
 
 Parameters are dicts and lists of jax arrays (no flax). A layer is {"w": (fan_in,
-fan_out), "b": (fan_out,)} and applies as x @ w + b.
+fan_out), "b": (fan_out,)} and applies as x @ w + b in full float32 (`Precision.HIGHEST`):
+JAX's default on a GPU rounds matmul inputs to TF32 (10-bit mantissa), noise that swamps
+the small action-dependent part of Q (~1e-3 of |Q|) a precise regulator learns from.
 
 Init: LeCun-uniform weights, U(-sqrt(3 / fan_in), +sqrt(3 / fan_in)) (unit gain:
 variance 1 / fan_in, what Brax's MLPs use), zero biases. The actor's two heads are
@@ -55,8 +57,8 @@ def mlp_init(key: Array, sizes: Sequence[int]) -> Layers:
 
 
 def dense(layer: dict[str, Array], x: Array) -> Array:
-    """One affine layer: x @ w + b."""
-    return x @ layer["w"] + layer["b"]
+    """One affine layer: x @ w + b, full float32 on every backend."""
+    return jnp.dot(x, layer["w"], precision=jax.lax.Precision.HIGHEST) + layer["b"]
 
 
 def mlp_apply(layers: Layers, x: Array, activation: str, activate_final: bool = False) -> Array:
