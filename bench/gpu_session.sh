@@ -24,7 +24,7 @@ for stage in $stages; do
         sim) step 110 sim_bench python3 bench/sim_bench.py --batches 1 4096 16384 --steps 25 --json "$out/sim_bench.json" ;;
         fft) step 60 fft_fused python3 bench/fft_fused_bench.py --no-sweep --batches 4096 --steps 50 --json "$out/fft_fused.json" ;;
         train)
-            step $((60 * minutes + 40)) train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
+            step "$(awk "BEGIN {print int(60 * $minutes + 40)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
             rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt" ;;  # too big to fetch; session.log holds the log
         eval) step 90 eval_sac python3 eval.py --controller sac --weights "$policy" --trials paper --json "$out/eval_sac.json" ;;
         eval1000) step 150 eval_sac_1000 python3 eval.py --controller sac --weights "$policy" --trials 1000 --json "$out/eval_sac_1000.json" ;;
