@@ -34,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from waves import WaveGrid, field_at, make_spectrum, sample_sea_states  # noqa: E402
+from waves import WaveGrid, field_at, make_spectrum, sample_sea_states, sample_surface  # noqa: E402
 
 try:
     from waves.field_pallas import field_at_fused, pack_spectrum  # noqa: E402
@@ -170,6 +170,20 @@ class Bench:
         return self.row(label, batch, best, compile_s, error)
 
 
+    def fused_and_sampled(self, batch: int, cfg: tuple, points: int = 300) -> dict:
+        """The Ocean issue's target as one row: fused step + `points` surface samples per sea state."""
+        _, packed, _ = self.data(batch)
+        xy = jax.random.uniform(jax.random.PRNGKey(1), (batch, points, 2), jnp.float32, -1.5, 1.5)
+
+        def step(p, t):
+            height, normal = sample_surface(field_at_fused(self.grid, p, t, **_kwargs(cfg)), xy)
+            return (height.sum(-1) + normal[..., 0].sum(-1))[:, None, None, None]
+
+        run = _scan_steps(step, batch, 1, self.steps)
+        compile_s, best = timed(run, packed, repeats=5)
+        return self.row(f"{_config_name(cfg)} + {points}-point sampling", batch, best, compile_s, None)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, nargs="+", default=[1024, 4096, 16384])
@@ -216,6 +230,8 @@ def main() -> None:
         print(f"\nB={args.sweep_batch}, {_config_name(top[0])}, packing the WaveSpectrum inside every step:")
         if r := bench.fused(args.sweep_batch, top[0], packed_input=False):
             rows.append(r)
+        print(f"\nB={args.sweep_batch}, {_config_name(top[0])}, then sampling 300 points per sea state:")
+        rows.append(bench.fused_and_sampled(args.sweep_batch, top[0]))
 
     for batch in args.batches:
         print(f"\nB={batch}:", flush=True)
