@@ -2,12 +2,13 @@
 # One GPU session in one call: benchmarks, a time-boxed training run and the trained
 # policy's trials, as named stages, all logged to OUT/session.log.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft train eval eval1000   (default: all of them, in that order)
+#   stages: sim fft sweep train eval eval1000 baselines1000   (default: all but sweep, in that order)
+# The device tool returns at most 8 files: the default stages write 8 (4 of them in OUT/mixed).
 set -u
 out=$1
 minutes=$2
 shift 2
-stages=${*:-sim fft train eval eval1000}
+stages=${*:-sim fft train eval eval1000 baselines1000}
 mkdir -p "$out"
 log="$out/session.log"
 policy="$out/mixed/policy.npz"
@@ -23,11 +24,16 @@ for stage in $stages; do
     case $stage in
         sim) step 110 sim_bench python3 bench/sim_bench.py --batches 1 4096 16384 --steps 25 --json "$out/sim_bench.json" ;;
         fft) step 60 fft_fused python3 bench/fft_fused_bench.py --no-sweep --batches 4096 --steps 50 --json "$out/fft_fused.json" ;;
+        sweep) step 300 fft_sweep python3 bench/fft_fused_bench.py --json "$out/fft_sweep.json" ;;
         train)
             step "$(awk "BEGIN {print int(60 * $minutes + 40)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
             rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt" ;;  # too big to fetch; session.log holds the log
-        eval) step 90 eval_sac python3 eval.py --controller sac --weights "$policy" --trials paper --json "$out/eval_sac.json" ;;
+        eval) step 90 eval_sac python3 eval.py --controller sac --weights "$policy" --trials paper ;;  # table in session.log
         eval1000) step 150 eval_sac_1000 python3 eval.py --controller sac --weights "$policy" --trials 1000 --json "$out/eval_sac_1000.json" ;;
+        baselines1000)
+            for c in pid feedforward; do
+                step 150 "${c}_1000" python3 eval.py --controller "$c" --trials 1000  # tables in session.log
+            done ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;
     esac
 done
