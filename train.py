@@ -24,11 +24,13 @@ from nest_mjx.cli import OneLineParser, positive_float, positive_int, seed
 SEAS = ("calm", "moderate", "rough", "mixed")
 CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (bench/cpu_batch_hang.py)
 SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per epoch beside the env metrics
-# Discount: a 20-step (0.4 s) horizon. The Nest answers a rate command within ~0.1 s, so
-# longer horizons only add variance to Q (measured on the CPU, 64k transitions of mixed
-# seas: gamma 0.95 gave 80 % rough-sea efficacy on the paper trials; 0.99 gave 76 % after
-# 200k transitions).
-GAMMA = 0.95
+# Discount: a 2-step horizon. The Nest answers a rate command within ~3 control steps (the
+# legs' 60 ms lag), the reward is dense, and the memoryless policy cannot exploit wave
+# prediction further ahead, so longer horizons mostly add variance to Q. Chosen on the
+# training efficacy (random training seas, not the evaluation trials) of the CPU default
+# run, two seeds each: 0.95: 77/76 %, 0.9: 82/81 %, 0.8: 85/84 %, 0.7: 88/86 %, 0.5: 89/88 %,
+# 0.3: 88/87 % (BENCHMARKS.md).
+GAMMA = 0.5
 EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
 CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)
 
