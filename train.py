@@ -28,8 +28,8 @@ SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per ep
 # legs' 60 ms lag), the reward is dense, and the memoryless policy cannot exploit wave
 # prediction further ahead, so longer horizons mostly add variance to Q. Chosen on the
 # training efficacy (random training seas, not the evaluation trials) of the CPU default
-# run, two seeds each: 0.95: 77/76 %, 0.9: 82/81 %, 0.8: 85/84 %, 0.7: 88/86 %, 0.5: 89/88 %,
-# 0.3: 88/87 % (BENCHMARKS.md).
+# run, two seeds each: 0.95: 78/76 %, 0.9: 82/81 %, 0.8: 85/84 %, 0.7: 88/86 %, 0.5: 89/88 %,
+# 0.3: 88/86.5 % (BENCHMARKS.md).
 GAMMA = 0.5
 EPISODE_STEPS = 500  # 10 s episodes at the 50 Hz control rate
 CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)
