@@ -169,7 +169,6 @@ class Bench:
             return None
         return self.row(label, batch, best, compile_s, error)
 
-
     def fused_and_sampled(self, batch: int, cfg: tuple, points: int = 300) -> dict:
         """The Ocean issue's target as one row: fused step + `points` surface samples per sea state."""
         _, packed, _ = self.data(batch)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# One GPU session in one call: benchmarks, a time-boxed training run and the trained
-# policy's trials, as named stages, all logged to OUT/session.log.
+# A GPU session's work as named stages (benchmarks, a time-boxed training run, the trained
+# policy's trials), all logged to OUT/session.log. A device call lasts at most 600 s, so
+# the default set (~1000 s with 4 training minutes) is split over two calls in practice.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweep train eval eval1000 baselines1000   (default: all but sweep, in that order)
 # The device tool returns at most 8 files: the default stages write 8 (4 of them in OUT/mixed).
