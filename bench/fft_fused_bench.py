@@ -7,7 +7,7 @@ size, then `field_at` and the best setting of each precision at every batch size
 timing is a `lax.scan` of `--steps` field steps (heights + slopes), best of 5 runs,
 compile excluded, as in bench/waves_bench.py. Bandwidth is the minimum traffic of a step
 (read h0 and conj(h0(-k)), write the three real fields, as waves_bench counts it) over its
-time, also as a share of the H100's 3.35 TB/s; the error is the largest |fused - field_at|
+time, also as a share of the card's peak (`PEAK_GBPS`, by device kind); the error is the largest |fused - field_at|
 of any sea state and channel relative to that field's peak, one step at t = 7.77 s.
 
 The sweep compiles ~12 Triton kernels (expect 2-4 minutes on an H100 in all); `--no-sweep`
@@ -45,7 +45,7 @@ except Exception as _exc:  # noqa: BLE001 - e.g. a jax without Pallas: report, d
 from timing import timed  # noqa: E402  (bench/ is on sys.path when run as a script)
 
 
-PEAK_GBPS = 3350.0  # H100 SXM HBM3
+PEAK_GBPS = {"H100": 3350.0, "H200": 4800.0}  # SXM HBM3 / HBM3e datasheet peaks, by device-kind substring
 ERROR_BUDGET = 1e-5
 T_CHECK = 7.77
 # (precision, block, num_warps, num_stages or None = default): the sweep at --sweep-batch.
@@ -97,9 +97,15 @@ def _relative_error(fused: jax.Array, reference: jax.Array) -> jax.Array:
     return jnp.max(jnp.max(jnp.abs(fused - reference), axis=(-2, -1)) / peak)
 
 
+def peak_gbps(device_kind: str) -> float | None:
+    """The card's datasheet memory bandwidth (GB/s), or None for a card this script doesn't know."""
+    return next((gbps for name, gbps in PEAK_GBPS.items() if name in device_kind), None)
+
+
 class Bench:
-    def __init__(self, grid: WaveGrid, steps: int):
+    def __init__(self, grid: WaveGrid, steps: int, peak: float | None):
         self.grid = grid
+        self.peak = peak
         self.steps = steps
         self.cache: dict[int, tuple] = {}
         self.failed = False
@@ -120,21 +126,20 @@ class Bench:
             "batch": batch,
             "step_ms": 1e3 * step,
             "min_traffic_GBps": gbps,
-            "pct_of_peak": 100.0 * gbps / PEAK_GBPS,
+            "pct_of_peak": None if self.peak is None else 100.0 * gbps / self.peak,
             "max_rel_error": error,
             "compile_s": compile_s,
         }
         self.echo(row)
         return row
 
-    @staticmethod
-    def echo(row: dict) -> None:
+    def echo(self, row: dict) -> None:
         error = row["max_rel_error"]
         err = "" if error is None else f"  max rel err {error:.2e}"
+        share = "" if self.peak is None else f" ({row['pct_of_peak']:5.1f} % of {self.peak / 1e3:.2f} TB/s)"
         print(
             f"  B={row['batch']:6d}  {row['kernel']:42s} {row['step_ms']:8.3f} ms/step  "
-            f"{row['min_traffic_GBps']:7.1f} GB/s "
-            f"({row['pct_of_peak']:5.1f} % of {PEAK_GBPS / 1e3:.2f} TB/s){err}  (compile {row['compile_s']:.1f} s)",
+            f"{row['min_traffic_GBps']:7.1f} GB/s{share}{err}  (compile {row['compile_s']:.1f} s)",
             flush=True,
         )
 
@@ -201,7 +206,7 @@ def main() -> None:
     n = grid.n
     moved = 4 * n * (n // 2) * 4 + n * (n // 2) * 2 + 3 * n * n * 4  # planes + int16 cycles + fields
     print(f"bytes per sea state and step: {min_traffic_bytes(n, 1)} counted (minimum), {moved} moved by the kernel")
-    bench = Bench(grid, args.steps)
+    bench = Bench(grid, args.steps, peak_gbps(device.device_kind))
     rows: list[dict] = []
     default = ("fp16x3", 4, 4, None)
 
@@ -246,7 +251,7 @@ def main() -> None:
         cfg, r = top
         print(
             f"\nfastest within the {ERROR_BUDGET:.0e} error budget at B={args.sweep_batch}: {_config_name(cfg)}: "
-            f"{r['step_ms']:.3f} ms/step, {r['pct_of_peak']:.1f} % of peak, max rel error {r['max_rel_error']:.1e}"
+            f"{r['step_ms']:.3f} ms/step, {r['min_traffic_GBps']:.0f} GB/s, max rel error {r['max_rel_error']:.1e}"
         )
     _write(args.json, device, rows)
 
