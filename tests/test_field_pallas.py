@@ -59,11 +59,12 @@ def test_scalar_times_and_unpacked_spectrum(spectrum: WaveSpectrum, t: float) ->
     np.testing.assert_array_equal(np.asarray(out.tile), np.asarray(spec.tile))
 
 
-def test_tf32_is_coarse_but_close(spectrum: WaveSpectrum) -> None:
+@pytest.mark.parametrize("precision", ["tf32", "fp16"])
+def test_single_products_are_coarse_but_close(spectrum: WaveSpectrum, precision: str) -> None:
     spec = _take(spectrum, 2)
-    fused = field_at_fused(GRID, spec, 3.0, precision="tf32").channels
+    fused = field_at_fused(GRID, spec, 3.0, precision=precision).channels
     err = _relative_error(fused, field_at(GRID, spec, 3.0).channels)
-    assert 1e-5 < err < 3e-3  # one TF32 product per term: why the split modes exist
+    assert 1e-5 < err < 3e-3  # one 11-bit product per term: why the split modes exist
 
 
 def test_smaller_grid_and_other_time_period() -> None:
@@ -111,7 +112,7 @@ def test_unsupported_settings_raise(spectrum: WaveSpectrum, grid: WaveGrid, kwar
         field_at_fused(grid, _take(spectrum, 2), 0.0, **kwargs)
 
 
-@pytest.mark.parametrize("precision", ["fp16x3", "tf32x3"])
+@pytest.mark.parametrize("precision", ["fp16x3", "tf32x3", "fp16"])
 def test_lowers_to_triton_for_cuda(spectrum: WaveSpectrum, precision: str) -> None:
     """The Pallas -> Triton IR lowering runs without a GPU (jax <= 0.10 lowers for CUDA anywhere)."""
     packed = pack_spectrum(GRID, _take(spectrum, 4))

@@ -42,7 +42,10 @@ Precision (`precision=`; max error over a batch relative to each channel's peak,
   significand but a short exponent), three fp16 tensor-core products hi*hi + hi*lo + lo*hi
   accumulated in float32. ~4e-7, half the tensor-core work and table memory of tf32x3.
 - "tf32x3": the same with TF32 halves (bit rounding), no scaling needed. ~4e-7.
-- "tf32": one TF32 product (fastest; ~4e-4, too coarse for a 1e-5 budget).
+- "fp16": one fp16 product per term after the same scaling (~5e-4; twice TF32's
+  tensor-core rate, half its table memory). Coarse next to float32, yet far below the
+  error of sampling the grid bilinearly (see BENCHMARKS.md).
+- "tf32": one TF32 product (~4e-4, too coarse for a 1e-5 budget).
 - "ieee": float32 FMA products (Triton's IEEE dot, no tensor cores; ~3e-7, slow).
 - "tf32x3_triton": Triton's own 3xTF32 (`DotAlgorithmPreset.TF32_TF32_F32_X3`); GPU
   only: interpret mode runs it as float32 (XLA on CPU has no such algorithm).
@@ -75,8 +78,8 @@ from jax.experimental import pallas as pl
 from waves.field import WaveField, WaveGrid, WaveSpectrum, _wavevectors, dispersion_cycles, wrap_time
 from waves.spectra import GRAVITY
 
-PRECISIONS = ("fp16x3", "tf32x3", "tf32", "ieee", "tf32x3_triton")
-_PARTS = {"tf32x3": 2, "fp16x3": 2, "tf32": 1, "ieee": 1, "tf32x3_triton": 1}
+PRECISIONS = ("fp16x3", "tf32x3", "fp16", "tf32", "ieee", "tf32x3_triton")
+_PARTS = {"tf32x3": 2, "fp16x3": 2, "fp16": 1, "tf32": 1, "ieee": 1, "tf32x3_triton": 1}
 
 
 class FusedSpectrum(NamedTuple):
@@ -138,9 +141,9 @@ def _split_np(x: np.ndarray, precision: str) -> list[np.ndarray]:
     if precision in ("tf32x3", "tf32"):
         hi = _round_tf32_np(x)
         return [hi, _round_tf32_np(x - hi)] if precision == "tf32x3" else [hi]
-    if precision == "fp16x3":  # |entries| <= 2: no scaling needed; tiny lo parts are subnormal (abs err 3e-8)
+    if precision in ("fp16x3", "fp16"):  # |entries| <= 2: no scaling needed; tiny lo parts are subnormal
         hi = x.astype(np.float16)
-        return [hi, (x - hi.astype(np.float32)).astype(np.float16)]
+        return [hi, (x - hi.astype(np.float32)).astype(np.float16)] if precision == "fp16x3" else [hi]
     return [x]
 
 
@@ -209,7 +212,7 @@ class _Ops:
     def __init__(self, precision: str, interpret: bool):
         self.mode = precision
         self.interpret = interpret
-        self.scaled = precision == "fp16x3"
+        self.scaled = precision in ("fp16x3", "fp16")
 
     def split(self, x: jax.Array) -> tuple[jax.Array, ...]:
         if self.mode == "tf32x3":
@@ -217,9 +220,9 @@ class _Ops:
             return hi, _round_tf32(x - hi)
         if self.mode == "tf32":
             return (_round_tf32(x),)
-        if self.mode == "fp16x3":
+        if self.mode in ("fp16x3", "fp16"):
             hi = x.astype(jnp.float16)
-            return hi, (x - hi.astype(jnp.float32)).astype(jnp.float16)
+            return (hi, (x - hi.astype(jnp.float32)).astype(jnp.float16)) if self.mode == "fp16x3" else (hi,)
         return (x,)
 
     def dot(self, a: jax.Array, b: jax.Array) -> jax.Array:
