@@ -10,7 +10,7 @@ compile excluded, as in bench/waves_bench.py. Bandwidth is the minimum traffic o
 time, also as a share of the card's peak (`PEAK_GBPS`, by device kind); the error is the largest |fused - field_at|
 of any sea state and channel relative to that field's peak, one step at t = 7.77 s.
 
-The sweep compiles ~12 Triton kernels (expect 2-4 minutes on an H100 in all); `--no-sweep`
+The sweep compiles ~16 Triton kernels (expect 2-4 minutes on an H100 in all); `--no-sweep`
 times only the default setting (fp16x3, block 4, 4 warps) next to `field_at` (~1 minute).
 
 Any failure of the Pallas kernel (no Triton lowering on this jax, a launch that asks for
@@ -46,7 +46,7 @@ from timing import timed  # noqa: E402  (bench/ is on sys.path when run as a scr
 
 
 PEAK_GBPS = {"H100": 3350.0, "H200": 4800.0}  # SXM HBM3 / HBM3e datasheet peaks, by device-kind substring
-ERROR_BUDGET = 1e-5
+ERROR_BUDGETS = (1e-5, 1e-3)  # float32-like; and 100x below bilinear sampling's own error (bench/sampling_error.py)
 T_CHECK = 7.77
 # (precision, block, num_warps, num_stages or None = default): the sweep at --sweep-batch.
 SWEEP = [
@@ -55,12 +55,13 @@ SWEEP = [
     ("fp16x3", 16, 4, None),
     ("fp16x3", 4, 8, None),
     ("fp16x3", 16, 8, None),
+    ("fp16", 1, 4, None),
+    ("fp16", 4, 4, None),
+    ("fp16", 16, 4, None),
+    ("fp16", 16, 8, None),
     ("tf32x3", 4, 4, None),
-    ("tf32x3", 16, 4, None),
     ("tf32x3", 4, 8, None),
-    ("tf32x3_triton", 4, 4, None),
     ("tf32", 4, 4, None),
-    ("tf32", 16, 8, None),
 ]
 
 
@@ -228,14 +229,17 @@ def main() -> None:
             best[cfg[0]] = (cfg, r)
     print("\nbest setting per precision: " + "; ".join(_config_name(c) for c, _ in best.values()), flush=True)
 
-    within = [(cfg, r) for cfg, r in ok if r["max_rel_error"] < ERROR_BUDGET]
-    top = min(within, key=lambda cr: cr[1]["step_ms"]) if within else None
-    if top is not None:
-        print(f"\nB={args.sweep_batch}, {_config_name(top[0])}, packing the WaveSpectrum inside every step:")
-        if r := bench.fused(args.sweep_batch, top[0], packed_input=False):
+    tops = {}
+    for budget in ERROR_BUDGETS:
+        within = [(cfg, r) for cfg, r in ok if r["max_rel_error"] < budget]
+        if within:
+            tops[budget] = min(within, key=lambda cr: cr[1]["step_ms"])
+    for cfg in dict.fromkeys(cfg for cfg, _ in tops.values()):
+        print(f"\nB={args.sweep_batch}, {_config_name(cfg)}, packing the WaveSpectrum inside every step:")
+        if r := bench.fused(args.sweep_batch, cfg, packed_input=False):
             rows.append(r)
-        print(f"\nB={args.sweep_batch}, {_config_name(top[0])}, then sampling 300 points per sea state:")
-        rows.append(bench.fused_and_sampled(args.sweep_batch, top[0]))
+        print(f"\nB={args.sweep_batch}, {_config_name(cfg)}, then sampling 300 points per sea state:")
+        rows.append(bench.fused_and_sampled(args.sweep_batch, cfg))
 
     for batch in args.batches:
         print(f"\nB={batch}:", flush=True)
@@ -247,10 +251,9 @@ def main() -> None:
         for cfg, _ in best.values():
             if r := bench.fused(batch, cfg):
                 rows.append(r)
-    if top is not None:
-        cfg, r = top
+    for budget, (cfg, r) in tops.items():
         print(
-            f"\nfastest within the {ERROR_BUDGET:.0e} error budget at B={args.sweep_batch}: {_config_name(cfg)}: "
+            f"\nfastest within a {budget:.0e} error budget at B={args.sweep_batch}: {_config_name(cfg)}: "
             f"{r['step_ms']:.3f} ms/step, {r['min_traffic_GBps']:.0f} GB/s, max rel error {r['max_rel_error']:.1e}"
         )
     _write(args.json, device, rows)
