@@ -90,7 +90,7 @@ def _load_policy(parser: OneLineParser, path: str):
     return policy
 
 
-def _policy_stabiliser(policy):
+def policy_stabiliser(policy):
     """The policy as a stabiliser of the simulator: the only place agents meets nest_mjx here."""
     from agents.jax_policy import apply_policy, policy_params
     from nest_mjx.stabilisers import make_policy_stabiliser
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.controller not in trials.CONTROLLERS:
         parser.error(f"controller {args.controller!r} is not in nest_mjx.trials.CONTROLLERS {trials.CONTROLLERS}")
-    learned = {} if policy is None else {"stabiliser": _policy_stabiliser(policy)}
+    learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
     results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
                                 warmup_s=args.warmup, scored_s=args.duration, **learned)
     wall_s = time.perf_counter() - start

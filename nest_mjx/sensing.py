@@ -11,6 +11,7 @@ read these: they use ground truth.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
@@ -56,40 +57,48 @@ class Readings(NamedTuple):
     yaw_rate: jax.Array  # () gyro z, bias-corrected
 
 
-IMU = ImuParams()
-ATTITUDE = AttitudeParams()
-GPS = GpsParams()
+@jax.tree_util.register_static
+@dataclasses.dataclass(frozen=True)
+class SensorSuite:
+    """The sensor models' settings (one IMU part for both mounts). Part of the simulator,
+    never of a controller: they fix what any controller can achieve."""
+
+    imu: ImuParams = ImuParams()
+    attitude: AttitudeParams = AttitudeParams()
+    gps: GpsParams = GpsParams()
 
 
-def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion) -> SensorState:
+def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite: SensorSuite = SensorSuite()) -> SensorState:
     """Fresh biases and drifts; attitude filters start converged on the truth."""
     k_v, k_p, k_g = jax.random.split(key, 3)
-    vessel_imu, platform_imu = imu_init(k_v, IMU), imu_init(k_p, IMU)
+    vessel_imu, platform_imu = imu_init(k_v, suite.imu), imu_init(k_p, suite.imu)
     return SensorState(
         vessel_imu=vessel_imu,
         platform_imu=platform_imu,
         vessel_attitude=attitude_init(vessel.quat, vessel_imu.gyro_bias),
         platform_attitude=attitude_init(platform.quat, platform_imu.gyro_bias),
-        gps=gps_init(k_g, GPS),
+        gps=gps_init(k_g, suite.gps),
         vessel_vel=vessel.vel,
         platform_vel=platform.vel,
     )
 
 
-def sense(state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float) -> tuple[SensorState, Readings]:
+def sense(
+    state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite = SensorSuite()
+) -> tuple[SensorState, Readings]:
     """Sample every sensor once (one control interval `dt` after the last sample)."""
     k_v, k_p, k_g = jax.random.split(key, 3)
     vessel_imu, gyro_v, accel_v = imu_measure(
-        state.vessel_imu, k_v, IMU, vessel.omega_body, (vessel.vel - state.vessel_vel) / dt, vessel.quat, dt
+        state.vessel_imu, k_v, suite.imu, vessel.omega_body, (vessel.vel - state.vessel_vel) / dt, vessel.quat, dt
     )
     platform_imu, gyro_p, accel_p = imu_measure(
-        state.platform_imu, k_p, IMU, platform.omega_body, (platform.vel - state.platform_vel) / dt, platform.quat, dt
+        state.platform_imu, k_p, suite.imu, platform.omega_body, (platform.vel - state.platform_vel) / dt, platform.quat, dt
     )
-    vessel_att = attitude_update(state.vessel_attitude, gyro_v, accel_v, dt, ATTITUDE)
-    platform_att = attitude_update(state.platform_attitude, gyro_p, accel_p, dt, ATTITUDE)
+    vessel_att = attitude_update(state.vessel_attitude, gyro_v, accel_v, dt, suite.attitude)
+    platform_att = attitude_update(state.platform_attitude, gyro_p, accel_p, dt, suite.attitude)
     yaw = rpy_from_quat(vessel.quat)[2]
-    gps, gps_pos, gps_vel, heading = gps_measure(state.gps, k_g, GPS, vessel.pos, vessel.vel, yaw, dt)
-    vertical_accel = (quat_to_mat(vessel_att.quat) @ accel_v)[2] - IMU.gravity
+    gps, gps_pos, gps_vel, heading = gps_measure(state.gps, k_g, suite.gps, vessel.pos, vessel.vel, yaw, dt)
+    vertical_accel = (quat_to_mat(vessel_att.quat) @ accel_v)[2] - suite.imu.gravity
     new_state = SensorState(vessel_imu, platform_imu, vessel_att, platform_att, gps, vessel.vel, platform.vel)
     readings = Readings(
         vessel_rp=roll_pitch(vessel_att),
@@ -105,4 +114,4 @@ def sense(state: SensorState, key: jax.Array, vessel: BodyMotion, platform: Body
     return new_state, readings
 
 
-__all__ = ["BodyMotion", "Readings", "SensorState", "init_sensors", "sense"]
+__all__ = ["BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "sense"]

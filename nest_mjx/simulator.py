@@ -41,7 +41,7 @@ from nest_mjx.low_level import (
 )
 from nest_mjx.nest_mjcf import PLATE_BODY, SLIDE_JOINTS
 from nest_mjx.rotations import quat_from_rpy, quat_to_mat, rpy_from_quat, tilt
-from nest_mjx.sensing import BodyMotion, Readings, SensorState, init_sensors, sense
+from nest_mjx.sensing import BodyMotion, Readings, SensorState, SensorSuite, init_sensors, sense
 from nest_mjx.vessel_mjcf import HULL_BODY, VesselConfig, vessel_model
 from waves import (
     SeaState,
@@ -69,7 +69,8 @@ class SimConfig:
 
     pressure_decay: the wave pressure decays with depth (linear theory, exp(-k d)) instead
     of being hydrostatic under the local surface; see `Simulator.hull_wrench`. Needs
-    linear waves (grid choppiness 0).
+    linear waves (grid choppiness 0). sensors: the IMU, attitude-filter and GPS models
+    (`nest_mjx.sensing.SensorSuite`); change them only to ask what the sensors cost.
     """
 
     vessel: VesselConfig = VesselConfig()
@@ -80,6 +81,7 @@ class SimConfig:
     wind: WindParams = WindParams()
     force_hook: ForceHook | None = None
     pressure_decay: bool = True
+    sensors: SensorSuite = SensorSuite()
 
     def __post_init__(self) -> None:
         if self.pressure_decay and self.grid.choppiness > 0.0:
@@ -174,7 +176,7 @@ class Simulator:
         qpos = qpos.at[self.plate_qpos : self.plate_qpos + 3].set(pos + quat_to_mat(quat) @ self.plate_offset)
         qpos = qpos.at[self.plate_qpos + 3 : self.plate_qpos + 7].set(quat)
         data = state.data.replace(qpos=qpos, qvel=jnp.zeros_like(state.data.qvel))
-        sensors = init_sensors(state.key, self.hull_motion(data), self.plate_motion(data))
+        sensors = init_sensors(state.key, self.hull_motion(data), self.plate_motion(data), self.config.sensors)
         return state._replace(data=data, sensors=sensors, readings=self._true_readings(data))
 
     def settle_on_surface(self, state: SimState) -> SimState:
@@ -235,7 +237,7 @@ class Simulator:
     def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
         data = mjx.make_data(self.mjx_model, impl="jax")
         k_sensors, k_next = jax.random.split(key)
-        sensors = init_sensors(k_sensors, self.hull_motion(data), self.plate_motion(data))
+        sensors = init_sensors(k_sensors, self.hull_motion(data), self.plate_motion(data), self.config.sensors)
         return SimState(
             data=data,
             spectrum=spectrum,
@@ -299,7 +301,9 @@ class Simulator:
 
         (data, drivers), _ = jax.lax.scan(substep, (state.data, state.drivers), None, length=cfg.substeps)
         key, k_sense = jax.random.split(state.key)
-        sensors, readings = sense(state.sensors, k_sense, self.hull_motion(data), self.plate_motion(data), dt)
+        sensors, readings = sense(
+            state.sensors, k_sense, self.hull_motion(data), self.plate_motion(data), dt, self.config.sensors
+        )
         finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
         return state._replace(
             data=data,

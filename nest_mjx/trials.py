@@ -111,12 +111,14 @@ def run_trials(
     warmup_s: float = 20.0,
     scored_s: float = 60.0,
     stabiliser: tuple[Stabiliser, Any, Any] | None = None,
+    sim: Simulator | None = None,
 ) -> dict[str, np.ndarray]:
     """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
+    `sim` defaults to `default_simulator()`; another one (other sensors, say) asks a what-if.
     Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite.
     """
-    sim = default_simulator()
+    sim = default_simulator() if sim is None else sim
     stabiliser, params, memory = stabiliser if stabiliser is not None else baseline(controller, sim)
     dt = sim.config.control_dt
     n = len(seeds)

@@ -1,0 +1,69 @@
+"""What the sensors cost each stabiliser: the paper's trials under better sensor models.
+
+    python bench/sensor_floor.py [--controllers pid feedforward sac] [--weights PATH]
+
+Runs `eval.py --trials paper`'s 15 conditions (same seeds, ground-truth metrics) with the
+simulator's sensor suite as built, with the accelerometers' turn-on offset removed (a
+perfect calibration), and with noiseless, bias-free IMUs. The controllers and the SAC
+weights are unchanged (the policy was trained with the sensors as built), so the gaps
+bound what better sensing alone would buy. ~1-2 minutes per row on a 2-core CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from eval import policy_stabiliser  # noqa: E402
+from nest_mjx import report, trials  # noqa: E402
+from nest_mjx.imu import ImuParams  # noqa: E402
+from nest_mjx.paper import SEA_STATES  # noqa: E402
+from nest_mjx.sensing import SensorSuite  # noqa: E402
+from nest_mjx.simulator import SimConfig, Simulator  # noqa: E402
+
+SUITES = {
+    "as built": SensorSuite(),
+    "no accel offset": SensorSuite(imu=ImuParams(accel_turn_on_sigma=0.0)),
+    "ideal IMUs": SensorSuite(
+        imu=ImuParams(
+            gyro_noise_density=0.0, gyro_turn_on_sigma=0.0, gyro_bias_walk=0.0,
+            accel_noise_density=0.0, accel_turn_on_sigma=0.0, accel_bias_walk=0.0,
+        )
+    ),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--controllers", nargs="+", default=["pid", "feedforward", "sac"], choices=trials.CONTROLLERS)
+    parser.add_argument("--weights", default=str(ROOT / "weights" / "stabiliser.npz"))
+    args = parser.parse_args()
+    from agents.inference import Policy
+
+    plan = report.paper_plan(0)
+    header = " / ".join(SEA_STATES)
+    print(f"paper trials, seeds 0..14; per sea state: Nest tilt (deg) and efficacy, {header}")
+    for suite_name, suite in SUITES.items():
+        sim = Simulator(dataclasses.replace(SimConfig(), sensors=suite))
+        for controller in args.controllers:
+            learned = {"stabiliser": policy_stabiliser(Policy.load(args.weights))} if controller == "sac" else {}
+            start = time.perf_counter()
+            results = trials.run_trials(controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds, sim=sim, **learned)
+            metrics, nonfinite = report.trial_metrics(results)
+            summary = report.sea_state_summary(plan, metrics, nonfinite)["sea_states"]
+            nest = " / ".join(f"{summary[s]['mean_nest_tilt_deg']['mean']:.3f}" for s in SEA_STATES)
+            eff = " / ".join(f"{summary[s]['efficacy_pct']['mean']:.1f}" for s in SEA_STATES)
+            print(f"{suite_name:16s} {controller:12s} Nest {nest} deg  efficacy {eff} %  "
+                  f"({int(np.sum(nonfinite))} non-finite, {time.perf_counter() - start:.0f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
