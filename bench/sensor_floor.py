@@ -32,12 +32,7 @@ from nest_mjx.simulator import SimConfig, Simulator  # noqa: E402
 SUITES = {
     "as built": SensorSuite(),
     "no accel offset": SensorSuite(imu=ImuParams(accel_turn_on_sigma=0.0)),
-    "ideal IMUs": SensorSuite(
-        imu=ImuParams(
-            gyro_noise_density=0.0, gyro_turn_on_sigma=0.0, gyro_bias_walk=0.0,
-            accel_noise_density=0.0, accel_turn_on_sigma=0.0, accel_bias_walk=0.0,
-        )
-    ),
+    "ideal IMUs": SensorSuite(imu=ImuParams.noiseless()),
 }
 
 

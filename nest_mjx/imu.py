@@ -72,6 +72,14 @@ class ImuParams:
     accel_bias_tau: float = 300.0
     gravity: float = 9.81
 
+    @classmethod
+    def noiseless(cls) -> "ImuParams":
+        """A perfect IMU (no noise, offsets or drift): the reference for what the sensors cost."""
+        return cls(
+            gyro_noise_density=0.0, gyro_turn_on_sigma=0.0, gyro_bias_walk=0.0,
+            accel_noise_density=0.0, accel_turn_on_sigma=0.0, accel_bias_walk=0.0,
+        )
+
 
 class ImuState(NamedTuple):
     """Per-episode biases of one IMU (body frame, rad/s and m/s^2)."""

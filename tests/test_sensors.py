@@ -1,6 +1,5 @@
 """Statistical and functional tests of the rotation helpers, IMU, attitude filter and GPS."""
 
-import dataclasses
 import functools
 import math
 
@@ -11,15 +10,12 @@ import numpy as np
 import pytest
 
 from nest_mjx import attitude_filter as af
-from nest_mjx import gps, imu, rotations as rot
+from nest_mjx import gps, imu, rotations as rot, sensing
 
 G = 9.81
 DEG = math.pi / 180.0
 IMU = imu.ImuParams()
-IMU_PERFECT = dataclasses.replace(
-    IMU, gyro_noise_density=0.0, gyro_turn_on_sigma=0.0, gyro_bias_walk=0.0,
-    accel_noise_density=0.0, accel_turn_on_sigma=0.0, accel_bias_walk=0.0,
-)
+IMU_PERFECT = imu.ImuParams.noiseless()
 FILTER = af.AttitudeParams()
 GPS = gps.GpsParams()
 
@@ -330,3 +326,28 @@ def test_batched_calls_equal_per_item_calls():
             jax.tree.map(lambda b, s: np.testing.assert_allclose(b, s, rtol=1e-6, atol=1e-6), item(batch), single)
         np.testing.assert_allclose(outputs[0][i], af.roll_pitch(single_filt), atol=1e-6)
         np.testing.assert_allclose(outputs[1][i], af.roll_pitch_rates(single_filt), atol=1e-6)
+
+
+def test_sensor_suite_sets_what_sense_reads():
+    """A still, tilted vessel: noiseless IMUs read its true attitude; the built ones carry their offsets."""
+    quat = rot.quat_from_rpy(3.0 * DEG, -2.0 * DEG, 0.5)
+    still = sensing.BodyMotion(quat=quat, pos=jnp.zeros(3), vel=jnp.zeros(3), omega_body=jnp.zeros(3))
+
+    @functools.partial(jax.jit, static_argnames="suite")
+    def platform_reading(suite, key):
+        state = sensing.init_sensors(key, still, still, suite)
+
+        def body(state, k):
+            state, readings = sensing.sense(state, k, still, still, 0.02, suite)
+            return state, readings.platform_rp
+
+        return jax.lax.scan(body, state, jax.random.split(key, 500))[1][-1]
+
+    truth = np.array([3.0 * DEG, -2.0 * DEG])
+    ideal = sensing.SensorSuite(imu=IMU_PERFECT)
+    keys = jax.random.split(jax.random.key(3), 8)
+    ideal_err = [np.abs(platform_reading(ideal, k) - truth).max() for k in keys]
+    built_err = [np.abs(platform_reading(sensing.SensorSuite(), k) - truth).max() for k in keys]
+    assert max(ideal_err) < 1e-3 * DEG  # float32 filter arithmetic only
+    # 10 s in, the filter is pulling the estimate toward the offset accelerometers (3 mg = 0.17 deg, 1 sigma).
+    assert 0.02 * DEG < np.median(built_err) < 0.6 * DEG
