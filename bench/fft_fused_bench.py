@@ -11,7 +11,8 @@ time, also as a share of the card's peak (`PEAK_GBPS`, by device kind); the erro
 of any sea state and channel relative to that field's peak, one step at t = 7.77 s.
 
 The sweep compiles ~16 Triton kernels (expect 2-4 minutes on an H100 in all); `--no-sweep`
-times only the default setting (fp16x3, block 4, 4 warps) next to `field_at` (~1 minute).
+times only the default setting (fp16x3, block 4, 4 warps) next to `field_at` (~1 minute);
+`--sweep small` tries four likely winners.
 
 Any failure of the Pallas kernel (no Triton lowering on this jax, a launch that asks for
 too much shared memory, ...) is printed and skipped; the script always exits 0. Without
@@ -63,6 +64,8 @@ SWEEP = [
     ("tf32x3", 4, 8, None),
     ("tf32", 4, 4, None),
 ]
+#: `--sweep small`: the candidates most likely to win, for a device call that has other work too.
+SMALL_SWEEP = [("fp16x3", 4, 4, None), ("fp16x3", 16, 4, None), ("fp16", 4, 4, None), ("fp16", 16, 4, None)]
 
 
 def min_traffic_bytes(n: int, batch: int) -> int:
@@ -195,6 +198,7 @@ def main() -> None:
     parser.add_argument("--sweep-batch", type=int, default=4096)
     parser.add_argument("--steps", type=int, default=50)
     parser.add_argument("--no-sweep", action="store_true", help="only the default settings and field_at")
+    parser.add_argument("--sweep", choices=("full", "small"), default="full", help="which kernel settings to sweep")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     warnings.filterwarnings("ignore", category=DeprecationWarning)  # Pallas Triton backend, jax >= 0.11
@@ -214,7 +218,7 @@ def main() -> None:
     print(f"\nsweep at B={args.sweep_batch} ({args.steps} steps per scan):", flush=True)
     rows.append(bench.baseline(args.sweep_batch))
     rows.append(bench.loop_overhead(args.sweep_batch))
-    sweep = [default] if args.no_sweep else SWEEP
+    sweep = [default] if args.no_sweep else (SWEEP if args.sweep == "full" else SMALL_SWEEP)
     results = [(cfg, bench.fused(args.sweep_batch, cfg)) for cfg in sweep]
     rows += [r for _, r in results if r is not None]
     ok = [(cfg, r) for cfg, r in results if r is not None]

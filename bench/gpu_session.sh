@@ -3,7 +3,7 @@
 # policy's trials), all logged to OUT/session.log. A device call lasts at most 600 s, so
 # the default set (~1000 s with 4 training minutes) is split over two calls in practice.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweep train eval eval1000 baselines1000   (default: all but sweep, in that order)
+#   stages: sim fft sweep sweepsmall train eval eval1000 baselines1000   (default: sim fft train eval eval1000 baselines1000)
 # The device tool returns at most 8 files: the default stages write 8 (4 of them in OUT/mixed).
 set -u
 out=$1
@@ -26,6 +26,7 @@ for stage in $stages; do
         sim) step 110 sim_bench python3 bench/sim_bench.py --batches 1 4096 16384 --steps 25 --json "$out/sim_bench.json" ;;
         fft) step 60 fft_fused python3 bench/fft_fused_bench.py --no-sweep --batches 4096 --steps 50 --json "$out/fft_fused.json" ;;
         sweep) step 300 fft_sweep python3 bench/fft_fused_bench.py --json "$out/fft_sweep.json" ;;
+        sweepsmall) step 170 fft_sweep_small python3 bench/fft_fused_bench.py --sweep small --batches 4096 16384 --json "$out/fft_sweep.json" ;;
         train)
             step "$(awk "BEGIN {print int(60 * $minutes + 40)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
             rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt" ;;  # too big to fetch; session.log holds the log
