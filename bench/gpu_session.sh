@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A GPU session's work as named stages (benchmarks, a time-boxed training run, the trained
 # policy's trials), all logged to OUT/session.log. A device call lasts at most 600 s, so
-# the default set (~1000 s with 4 training minutes) is split over two calls in practice.
+# the default set (~1000 s with 4 training minutes) is split over two calls in practice;
+# when machines are scarce, `3 train eval sweepsmall eval1000` (~520 s) fits in one.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweep sweepsmall train eval eval1000 baselines1000   (default: sim fft train eval eval1000 baselines1000)
 # The device tool returns at most 8 files: the default stages write 8 (4 of them in OUT/mixed).
