@@ -23,8 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from waves import PRESETS, WaveGrid, WaveSpectrum, field_at, make_spectrum, make_sea_states  # noqa: E402
-from waves.sampling import _bilinear  # noqa: E402
+from waves import PRESETS, WaveGrid, WaveSpectrum, field_at, make_spectrum, make_sea_states, sample_channels  # noqa: E402
 
 CHANNELS = ("height", "slope x", "slope y")
 
@@ -46,14 +45,13 @@ def sampling_errors(grid: WaveGrid, preset: str, seas: int, refine: int, t: floa
     """(3, 2): per channel, max |bilinear - exact| / peak and rms error / rms field."""
     sea = make_sea_states(np.full(seas, PRESETS[preset]), np.linspace(0, 330, seas), jax.random.PRNGKey(3))
     spectrum = make_spectrum(grid, sea)
-    coarse = field_at(grid, spectrum, t).channels
+    coarse = field_at(grid, spectrum, t)
     fine = field_at(dataclasses.replace(grid, n=refine * grid.n), refined_spectrum(spectrum, refine), t).channels
     big = fine.shape[-1]
     iy, ix = np.meshgrid(np.arange(big), np.arange(big), indexing="ij")
     nodes = np.stack([ix.ravel(), iy.ravel()], -1).astype(np.float32)  # (P, 2) in fine cells
-    cell = spectrum.tile / grid.n
     xy = jnp.asarray(nodes)[None] * (spectrum.tile / big)[:, None, None]
-    sampled = jax.vmap(_bilinear)(coarse, cell, xy)  # (B, P, 3)
+    sampled = sample_channels(coarse, xy)  # (B, P, 3), bilinear as in sample_surface
     exact = fine.reshape(seas, 3, -1).transpose(0, 2, 1)
     err = jnp.abs(sampled - exact)
     peak = jnp.max(jnp.abs(exact), axis=1)

@@ -44,14 +44,15 @@ def main() -> None:
     from agents.inference import Policy
 
     plan = report.paper_plan(0)
+    learned = {"stabiliser": policy_stabiliser(Policy.load(args.weights))} if "sac" in args.controllers else {}
     header = " / ".join(SEA_STATES)
     print(f"paper trials, seeds 0..14; per sea state: Nest tilt (deg) and efficacy, {header}")
     for suite_name, suite in SUITES.items():
         sim = Simulator(dataclasses.replace(SimConfig(), sensors=suite))
         for controller in args.controllers:
-            learned = {"stabiliser": policy_stabiliser(Policy.load(args.weights))} if controller == "sac" else {}
             start = time.perf_counter()
-            results = trials.run_trials(controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds, sim=sim, **learned)
+            results = trials.run_trials(controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds, sim=sim,
+                                        **(learned if controller == "sac" else {}))
             metrics, nonfinite = report.trial_metrics(results)
             summary = report.sea_state_summary(plan, metrics, nonfinite)["sea_states"]
             nest = " / ".join(f"{summary[s]['mean_nest_tilt_deg']['mean']:.3f}" for s in SEA_STATES)

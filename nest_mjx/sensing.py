@@ -68,7 +68,7 @@ class SensorSuite:
     gps: GpsParams = GpsParams()
 
 
-def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite: SensorSuite = SensorSuite()) -> SensorState:
+def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite: SensorSuite) -> SensorState:
     """Fresh biases and drifts; attitude filters start converged on the truth."""
     k_v, k_p, k_g = jax.random.split(key, 3)
     vessel_imu, platform_imu = imu_init(k_v, suite.imu), imu_init(k_p, suite.imu)
@@ -84,7 +84,7 @@ def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite
 
 
 def sense(
-    state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite = SensorSuite()
+    state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
 ) -> tuple[SensorState, Readings]:
     """Sample every sensor once (one control interval `dt` after the last sample)."""
     k_v, k_p, k_g = jax.random.split(key, 3)
