@@ -18,11 +18,11 @@ import os
 import sys
 import time
 
-from nest_mjx import report
+from nest_mjx.evaluation import report
 from nest_mjx.cli import MAX_SEED, OneLineParser, seed
-from nest_mjx.paper import SEA_STATES, paper_trials
+from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
-CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.trials.CONTROLLERS once loaded
+CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
 DEFAULT_WEIGHTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "weights", "stabiliser.npz")
 MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan
 
@@ -93,7 +93,7 @@ def _load_policy(parser: OneLineParser, path: str):
 def policy_stabiliser(policy):
     """The policy as a stabiliser of the simulator: the only place agents meets nest_mjx here."""
     from agents.jax_policy import apply_policy, policy_params
-    from nest_mjx.stabilisers import make_policy_stabiliser
+    from nest_mjx.control.stabilisers import make_policy_stabiliser
 
     params, activation = policy_params(policy)
     act = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
@@ -111,10 +111,10 @@ def main(argv: list[str] | None = None) -> int:
     policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
 
     start = time.perf_counter()
-    from nest_mjx import trials  # slow (jax, MuJoCo): only after the input is known to be good
+    from nest_mjx.evaluation import trials  # slow (jax, MuJoCo): only after the input is known to be good
 
     if args.controller not in trials.CONTROLLERS:
-        parser.error(f"controller {args.controller!r} is not in nest_mjx.trials.CONTROLLERS {trials.CONTROLLERS}")
+        parser.error(f"controller {args.controller!r} is not in nest_mjx.evaluation.trials.CONTROLLERS {trials.CONTROLLERS}")
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
     results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
                                 warmup_s=args.warmup, scored_s=args.duration, **learned)

@@ -21,12 +21,12 @@ import time
 
 import numpy as np
 
-from nest_mjx.hull import HullParams
-from nest_mjx.hydrostatics import DampingParams
-from nest_mjx.simulator import SimConfig, Simulator
-from nest_mjx.stabilisers import baseline
-from nest_mjx.trials import rollout_metrics_jit, sea_states
-from nest_mjx.vessel_mjcf import VesselConfig
+from nest_mjx.vessel.hull import HullParams
+from nest_mjx.vessel.hydrostatics import DampingParams
+from nest_mjx.sim.simulator import SimConfig, Simulator
+from nest_mjx.control.stabilisers import baseline
+from nest_mjx.evaluation.trials import rollout_metrics_jit, sea_states
+from nest_mjx.vessel.mjcf import VesselConfig
 from waves import WaveGrid
 
 PAPER_MEANS = {2.0: 0.62, 4.0: 2.11, 6.0: 2.97}

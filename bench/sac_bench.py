@@ -20,7 +20,7 @@ import jax.numpy as jnp
 
 from agents.replay import Transition, insert, replay_init, sample
 from agents.sac import SACConfig, sac_init, sac_update
-from nest_mjx.stabiliser_env import make_training_env
+from nest_mjx.envs.stabiliser import make_training_env
 from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
 
 

@@ -23,11 +23,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from eval import policy_stabiliser  # noqa: E402
-from nest_mjx import report, trials  # noqa: E402
-from nest_mjx.imu import ImuParams  # noqa: E402
-from nest_mjx.paper import SEA_STATES  # noqa: E402
-from nest_mjx.sensing import SensorSuite  # noqa: E402
-from nest_mjx.simulator import SimConfig, Simulator  # noqa: E402
+from nest_mjx.evaluation import report, trials  # noqa: E402
+from nest_mjx.sensors.imu import ImuParams  # noqa: E402
+from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
+from nest_mjx.sensors.suite import SensorSuite  # noqa: E402
+from nest_mjx.sim.simulator import SimConfig, Simulator  # noqa: E402
 
 SUITES = {
     "as built": SensorSuite(),

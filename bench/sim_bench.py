@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
-from nest_mjx.simulator import Simulator, locked_command
+from nest_mjx.sim.simulator import Simulator, locked_command
 from waves import sample_sea_states
 from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
 
@@ -37,17 +37,17 @@ def bench(sim: Simulator, batch: int, steps: int) -> dict:
     @jax.jit
     def waves_only(spectrum):
         def body(acc, i):
-            return acc + sim.wave_heads(spectrum, i * cfg.control_dt).channels[:, 0, 0, 0], None
+            return acc + sim.hull.wave_heads(spectrum, i * cfg.control_dt).channels[:, 0, 0, 0], None
 
         return jax.lax.scan(body, jnp.zeros(batch), jnp.arange(steps))[0]
 
-    heights = jax.jit(lambda spec: sim.wave_heads(spec, 0.0))(state.spectrum)
+    heights = jax.jit(lambda spec: sim.hull.wave_heads(spec, 0.0))(state.spectrum)
 
     @jax.jit
     def wrench_only(state, heights):
         def one(data, channels, tile, sea):
             field = heights._replace(channels=channels[None], tile=tile[None])
-            return sim.hull_wrench(data, field, sea)
+            return sim.hull.wrench(sim.layout.hull_motion(data), field, sea)
 
         def body(acc, _):
             return acc + jax.vmap(one)(state.data, heights.channels, heights.tile, state.sea), None
@@ -88,7 +88,7 @@ def main() -> None:
         "timestep_s": cfg.vessel.timestep,
         "substeps_per_control_step": cfg.substeps,
         "hydrostatics": "every physics step",
-        "hull_triangles": int(sim.hull_faces.shape[0]),
+        "hull_triangles": int(sim.hull.faces.shape[0]),
         "wave_grid": f"{cfg.grid.n}x{cfg.grid.n}, heights once per control step",
         "solver": f"Newton, {model.opt.iterations} iterations, {model.opt.ls_iterations} line-search",
         "nv": int(model.nv),

@@ -18,8 +18,8 @@ import time
 import jax.numpy as jnp
 import numpy as np
 
-from nest_mjx.stabilisers import FeedforwardGains, PidGains, baseline
-from nest_mjx.trials import default_simulator, rollout_metrics_jit, sea_states
+from nest_mjx.control.stabilisers import FeedforwardGains, PidGains, baseline
+from nest_mjx.evaluation.trials import default_simulator, rollout_metrics_jit, sea_states
 
 GRIDS = {
     "pid": (PidGains, {"kp": [2.0, 4.0, 6.0, 9.0, 13.0], "ki": [0.0, 2.0, 6.0], "kd": [0.0, 0.05, 0.15]}),

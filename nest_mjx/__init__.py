@@ -1,1 +1,19 @@
-"""MuJoCo-MJX vessel, 3-RPU Nest, hydrostatics, sensors, controllers and Brax environments."""
+"""The Nest USV simulator and its evaluation: vessel, 3-RPU Nest, sensors, controllers, Brax envs.
+
+Subpackages by concern, lowest first; a module imports only from its own subpackage and
+those listed before it (tests/test_import_graph.py checks this):
+
+  rotations, cli  shared math and command-line plumbing (no simulator imports)
+  nest/         the 3-RPU platform: kinematics, leg drivers, its MJCF
+  vessel/       the hull: mesh, hydrostatics, the vessel MJCF that carries the Nest
+  sensors/      every sensor model: IMUs, attitude filter, GPS/compass, the sensor suite
+  sim/          the simulated plant: the batched Simulator and its low-level layers
+                (heave loop, setpoint integrator, position hold), which run under it
+  control/      the stabilisers (locked, PID, feedforward, a learned policy), above it
+  envs/         Brax environments, one per file
+  evaluation/   trials, metrics, the paper's table and reports
+  uav/          the quadrotor (coming: the UAV issue)
+
+Outside: `waves` (the ocean) is imported here and never imports nest_mjx; `agents`
+never imports nest_mjx; only train.py, eval.py and bench/ join the three.
+"""

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-import nest_mjx
-from nest_mjx.metrics import efficacy_pct, summarise, t_quantile
-from nest_mjx.paper import SEA_STATES, paper_trials
+import nest_mjx.evaluation
+from nest_mjx.evaluation.metrics import efficacy_pct, summarise, t_quantile
+from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 ROOT = Path(__file__).resolve().parent.parent
 TRIAL_KEYS = {
@@ -37,8 +37,8 @@ def eval_cli() -> types.ModuleType:
 
 @pytest.fixture
 def fake_trials(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    """A stand-in `nest_mjx.trials`: deterministic metrics from the conditions, every call recorded."""
-    fake = types.ModuleType("nest_mjx.trials")
+    """A stand-in `nest_mjx.evaluation.trials`: deterministic metrics from the conditions, every call recorded."""
+    fake = types.ModuleType("nest_mjx.evaluation.trials")
     fake.CONTROLLERS = ("locked", "pid", "feedforward")
     fake.calls = []
     fake.nonfinite_index = None
@@ -56,8 +56,8 @@ def fake_trials(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
         return {"mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest, "below_1deg_pct": below, "nonfinite": nonfinite}
 
     fake.run_trials = run_trials
-    monkeypatch.setitem(sys.modules, "nest_mjx.trials", fake)
-    monkeypatch.setattr(nest_mjx, "trials", fake, raising=False)
+    monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.trials", fake)
+    monkeypatch.setattr(nest_mjx.evaluation, "trials", fake, raising=False)
     return fake
 
 
@@ -110,8 +110,8 @@ def test_unwritable_json_directory_exits_2(tmp_path: Path, eval_cli: types.Modul
 def test_bad_input_is_rejected_before_the_simulator_is_imported(
     eval_cli: types.ModuleType, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setitem(sys.modules, "nest_mjx.trials", None)  # importing it would raise ImportError
-    monkeypatch.delattr(nest_mjx, "trials", raising=False)
+    monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.trials", None)  # importing it would raise ImportError
+    monkeypatch.delattr(nest_mjx.evaluation, "trials", raising=False)
     for args in _bad_inputs(tmp_path):
         with pytest.raises(SystemExit) as exc:
             eval_cli.main(args)

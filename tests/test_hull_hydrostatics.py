@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from nest_mjx import hull
-from nest_mjx import hydrostatics as hs
+from nest_mjx.vessel import hull
+from nest_mjx.vessel import hydrostatics as hs
 from waves.spectra import eckv_peak_wavenumber
 
 RHO, G = hs.RHO_WATER, hs.GRAVITY

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from nest_mjx.kinematics import (
+from nest_mjx.nest.kinematics import (
     NestGeometry,
     constraint_residual,
     forward_kinematics,
@@ -16,7 +16,7 @@ from nest_mjx.kinematics import (
     parasitic_motion,
     project_to_workspace,
 )
-from nest_mjx.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
+from nest_mjx.nest.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
 
 GEOM = NestGeometry()
 DEG = math.pi / 180.0

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from nest_mjx import nest_mjcf as nm
-from nest_mjx.kinematics import NestGeometry, inverse_kinematics
+from nest_mjx.nest import mjcf as nm
+from nest_mjx.nest.kinematics import NestGeometry, inverse_kinematics
 from nest_mjx.rotations import rpy_from_mat
-from nest_mjx.leg_drivers import init_leg_drivers, step_leg_drivers
+from nest_mjx.nest.leg_drivers import init_leg_drivers, step_leg_drivers
 
 GEOM = NestGeometry()
 DEG = math.pi / 180.0

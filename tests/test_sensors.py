@@ -9,8 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from nest_mjx import attitude_filter as af
-from nest_mjx import gps, imu, rotations as rot, sensing
+from nest_mjx import rotations as rot
+from nest_mjx.sensors import attitude_filter as af
+from nest_mjx.sensors import gps, imu
+from nest_mjx.sensors import suite as sensing
 
 G = 9.81
 DEG = math.pi / 180.0

@@ -9,14 +9,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from nest_mjx.hull import hull_mesh, hydrostatic_properties
-from nest_mjx.hydrostatics import DampingParams
-from nest_mjx.low_level import LowLevelParams
+from nest_mjx.vessel.hull import hull_mesh, hydrostatic_properties
+from nest_mjx.vessel.hydrostatics import DampingParams
+from nest_mjx.sim.low_level import LowLevelParams
 from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
-from nest_mjx.simulator import SimConfig, SimState, Simulator, locked_command
-from nest_mjx.stabilisers import baseline
-from nest_mjx.trials import rollout_metrics_jit, sea_states
-from nest_mjx.vessel_mjcf import VesselConfig
+from nest_mjx.sim.simulator import SimConfig, SimState, Simulator, locked_command
+from nest_mjx.control.stabilisers import baseline
+from nest_mjx.evaluation.trials import rollout_metrics_jit, sea_states
+from nest_mjx.vessel.mjcf import VesselConfig
 
 NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
 STILL = SimConfig(low_level=NO_HOLD)
@@ -133,7 +133,7 @@ def rough_run():
 def test_vessel_attitude_filter_error_in_rough_sea(rough_run) -> None:
     error, _ = rough_run
     rms = np.sqrt(np.mean(error[250:] ** 2, axis=(0, 1)))  # per axis, after 5 s
-    assert np.all(rms < 0.5)  # the documented size (nest_mjx.sensing)
+    assert np.all(rms < 0.5)  # the documented size (nest_mjx.sensors.suite)
 
 
 def test_position_hold_keeps_vessel_near_station(rough_run) -> None:

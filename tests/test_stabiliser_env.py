@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from brax import envs
 
-from nest_mjx.stabiliser_env import NestStabiliserEnv, make_training_env
+from nest_mjx.envs.stabiliser import NestStabiliserEnv, make_training_env
 
 EPISODE = 6
 BATCH = 3

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from nest_mjx.rotations import mat_from_rpy
-from nest_mjx.stabilisers import levelling_setpoint
-from nest_mjx import trials
-from nest_mjx.trials import run_trials
+from nest_mjx.control.stabilisers import levelling_setpoint
+from nest_mjx.evaluation import trials
+from nest_mjx.evaluation.trials import run_trials
 
 WINDS = np.repeat([2.0, 4.0, 6.0], 2)
 DIRECTIONS = np.tile([0.0, 67.5], 3)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-GRAVITY = 9.81  # m/s^2
+GRAVITY = 9.81  # m/s^2: the one g of the project (the MJCF's opt.gravity, the IMU's reference)
 VON_KARMAN = 0.41
 
 # Elfouhaily et al. (1997) constants.

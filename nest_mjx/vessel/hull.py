@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nest_mjx.hydrostatics import GRAVITY, RHO_WATER, clip_triangles
+from nest_mjx.vessel.hydrostatics import GRAVITY, RHO_WATER, clip_triangles
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,9 @@
   toward zero against the low-cost IMU's bias), plus a centering term toward mid-stroke.
 * The USV position hold: cascaded PID position -> velocity -> force on x, y and heading
   -> yaw rate -> moment, from the GPS and compass, allocated to the four "+" thrusters.
+
+`low_level_step` runs all three once per control step from a stabiliser's `Command` and
+the sensors' `Readings`: this is what the stabiliser sits on.
 """
 
 from __future__ import annotations
@@ -21,7 +24,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from nest_mjx.kinematics import NestGeometry, project_to_workspace
+from nest_mjx.nest.kinematics import NestGeometry, inverse_kinematics, project_to_workspace
+from nest_mjx.sensors.suite import Readings
+from nest_mjx.vessel.mjcf import VesselConfig
 
 
 @jax.tree_util.register_static
@@ -53,6 +58,18 @@ class LowLevelParams:
     heading_gain: float = 0.8
     max_yaw_rate: float = 0.3
     yaw_rate_gain: float = 2900.0
+
+
+class Command(NamedTuple):
+    """What a stabiliser sends each control step."""
+
+    platform_rate: jax.Array  # (2,) roll-rate, pitch-rate commands in [-1, 1] (times max_rate)
+    heave_enabled: jax.Array  # () 1 = heave layer on, 0 = heave held (the `locked` baseline)
+
+
+def locked_command() -> Command:
+    """Platform held at mid-stroke: no rate command, heave layer off."""
+    return Command(jnp.zeros(2, jnp.float32), jnp.zeros((), jnp.float32))
 
 
 class NestSetpoint(NamedTuple):
@@ -146,13 +163,37 @@ def position_hold(
     return HoldState(integral), force_body, moment
 
 
+def low_level_step(
+    setpoint: NestSetpoint,
+    hold: HoldState,
+    command: Command,
+    readings: Readings,
+    dt: float,
+    vessel: VesselConfig,
+    params: LowLevelParams,
+) -> tuple[NestSetpoint, HoldState, jax.Array, jax.Array]:
+    """One control step of the plant's own layers: (setpoint, hold state, leg targets (3,), thrusts (4,))."""
+    setpoint = update_setpoint(
+        setpoint, command.platform_rate, command.heave_enabled, readings.vertical_accel, dt, vessel.nest, params
+    )
+    leg_targets, _ = inverse_kinematics(vessel.nest, setpoint.roll, setpoint.pitch, setpoint.heave)
+    hold, force_body, moment = position_hold(
+        hold, readings.gps_pos, readings.gps_vel, readings.heading, readings.yaw_rate, dt, params
+    )
+    thrust = allocate_thrust(force_body, moment, vessel.thruster_arm_x, vessel.thruster_arm_y)
+    return setpoint, hold, leg_targets, jnp.clip(thrust, -vessel.thrust_max, vessel.thrust_max)
+
+
 __all__ = [
+    "Command",
     "HoldState",
     "LowLevelParams",
     "NestSetpoint",
     "allocate_thrust",
     "init_hold",
     "init_setpoint",
+    "locked_command",
+    "low_level_step",
     "position_hold",
     "update_setpoint",
 ]

@@ -15,10 +15,11 @@ import dataclasses
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 
-from nest_mjx.attitude_filter import AttitudeParams, AttitudeState, attitude_init, attitude_update, roll_pitch, roll_pitch_rates
-from nest_mjx.gps import GpsParams, GpsState, gps_init, gps_measure
-from nest_mjx.imu import ImuParams, ImuState, imu_init, imu_measure
+from nest_mjx.sensors.attitude_filter import AttitudeParams, AttitudeState, attitude_init, attitude_update, roll_pitch, roll_pitch_rates
+from nest_mjx.sensors.gps import GpsParams, GpsState, gps_init, gps_measure
+from nest_mjx.sensors.imu import ImuParams, ImuState, imu_init, imu_measure
 from nest_mjx.rotations import quat_to_mat, rpy_from_quat
 
 
@@ -83,6 +84,22 @@ def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite
     )
 
 
+def rest_readings(vessel: BodyMotion, platform: BodyMotion) -> Readings:
+    """Noise-free readings of a vessel at rest: the first observation of an episode."""
+    zero2 = jnp.zeros(2, jnp.float32)
+    return Readings(
+        vessel_rp=rpy_from_quat(vessel.quat)[:2],
+        vessel_rates=zero2,
+        platform_rp=rpy_from_quat(platform.quat)[:2],
+        platform_rates=zero2,
+        vertical_accel=jnp.zeros((), jnp.float32),
+        gps_pos=vessel.pos,
+        gps_vel=vessel.vel,
+        heading=rpy_from_quat(vessel.quat)[2],
+        yaw_rate=jnp.zeros((), jnp.float32),
+    )
+
+
 def sense(
     state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
 ) -> tuple[SensorState, Readings]:
@@ -114,4 +131,4 @@ def sense(
     return new_state, readings
 
 
-__all__ = ["BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "sense"]
+__all__ = ["BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "rest_readings", "sense"]

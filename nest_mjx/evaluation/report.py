@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nest_mjx.metrics import efficacy_pct, sea_state_masks, summarise_by_sea_state
-from nest_mjx.paper import SEA_STATES, PaperTrial, paper_trials
+from nest_mjx.evaluation.metrics import efficacy_pct, sea_state_masks, summarise_by_sea_state
+from nest_mjx.evaluation.paper import SEA_STATES, PaperTrial, paper_trials
 
 METRICS: tuple[str, ...] = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct")
 UAV_METRICS: tuple[str, ...] = ("center_distance_m", "time_s")

@@ -6,7 +6,7 @@ once per physics substep for thousands of sea states at once.
 Model (what is in):
   * Pressure p = rho g depth on every hull triangle, where `depth` is the pressure head
     at the vertex: the wave's head there minus the vertex height (the caller samples
-    it; `Simulator.hull_wrench` takes the surface height at the waterline, decaying
+    it; `HullForces.wrench` (nest_mjx.sim.hull_forces) takes the surface height at the waterline, decaying
     toward each mode's exp(-k T) at the keel depth T, the Smith effect). Each triangle
     is clipped against the waterline (depth = 0, linear along the edges) into at most
     two sub-triangles, and the pressure, linear over each sub-triangle, is integrated
@@ -46,10 +46,10 @@ import jax
 import jax.numpy as jnp
 
 from nest_mjx.rotations import quat_to_mat
+from waves import GRAVITY
 
 RHO_WATER = 1025.0  # sea water, kg/m^3
 RHO_AIR = 1.225  # kg/m^3
-GRAVITY = 9.81  # m/s^2
 
 
 def mesh_world(vertices: jax.Array, faces, pos: jax.Array, quat: jax.Array) -> jax.Array:

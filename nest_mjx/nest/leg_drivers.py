@@ -21,7 +21,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from nest_mjx.kinematics import NestGeometry
+from nest_mjx.nest.kinematics import NestGeometry
 
 
 class LegDriverState(NamedTuple):

@@ -21,9 +21,10 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from nest_mjx.hull import HullParams, hull_mesh, hydrostatic_properties
-from nest_mjx.kinematics import NestGeometry
-from nest_mjx.nest_mjcf import LEG_BODIES, PLATE_BODY, ROD_BODIES, add_nest
+from nest_mjx.vessel.hull import HullParams, hull_mesh, hydrostatic_properties
+from nest_mjx.nest.kinematics import NestGeometry
+from nest_mjx.nest.mjcf import LEG_BODIES, PLATE_BODY, ROD_BODIES, add_nest
+from waves import GRAVITY
 
 HULL_BODY = "hull"
 HULL_JOINT = "hull_free"
@@ -84,6 +85,7 @@ def vessel_spec(config: VesselConfig = VesselConfig()) -> mujoco.MjSpec:
     spec.modelname = "nest_usv"
     spec.compiler.degree = False
     spec.option.timestep = config.timestep
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     spec.option.iterations = config.solver_iterations
     spec.option.ls_iterations = config.solver_ls_iterations

@@ -1,6 +1,6 @@
 """MJCF (mujoco.MjSpec) part of the 3-RPU Nest: three hinge->slide legs, a free top plate, the landing pad.
 
-Model (3-RPS with rod spin assumed, see `nest_mjx.kinematics`):
+Model (3-RPS with rod spin assumed, see `nest_mjx.nest.kinematics`):
 
 - leg i = body `nest_leg{i}` on the parent (deck) body at base point B_i, with a
   passive hinge about the tangential axis t_i, and a child rod body `nest_rod{i}` on an
@@ -28,7 +28,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from nest_mjx.kinematics import NestGeometry
+from nest_mjx.nest.kinematics import NestGeometry
 
 # --- names other code looks up -----------------------------------------------------
 NEST_BASE_SITE = "nest_base"  # Nest base frame on the deck (origin at the base joint centre)

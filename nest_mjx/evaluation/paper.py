@@ -1,4 +1,4 @@
-"""The paper's Table 1 (15 landing trials, shipped as `nest_mjx/data/paper_table1.csv`): loader and sea states.
+"""The paper's Table 1 (15 landing trials, shipped as `nest_mjx/evaluation/data/paper_table1.csv`): loader and sea states.
 
 The table's caption groups the trials: calm = trials 1-5 (U10 = 2 m/s), moderate = 6-10
 (4 m/s), rough = 11-15 (6 m/s), each at wind directions 0, 22.5, 45, 67.5 and 90 deg
@@ -33,7 +33,7 @@ class PaperTrial:
 
 def paper_trials() -> list[PaperTrial]:
     """The paper's 15 trials in table order."""
-    text = resources.files("nest_mjx").joinpath("data/paper_table1.csv").read_text(encoding="utf-8")
+    text = resources.files("nest_mjx.evaluation").joinpath("data/paper_table1.csv").read_text(encoding="utf-8")
     return [
         PaperTrial(
             trial=int(row["trial"]),

@@ -1,12 +1,12 @@
 """Reproducer of an XLA:CPU hang: a batched `mjx.step` of the vessel never returns from ~256 envs up.
 
-    python bench/cpu_batch_hang.py [--envs 96 128 192 256] [--timeout 120]
+    python docs/xla_cpu_batch_hang.py [--envs 96 128 192 256] [--timeout 120]
 
 Each env count runs in a fresh subprocess (8 vmapped `mjx.step`s in a `lax.scan`) under a
 timeout. Measured with jaxlib 0.10.2 on a 2-core CPU: 96, 128 and 192 envs finish in
 ~9 s (compile included); 256 hangs with every thread idle, with or without
 `--xla_cpu_multi_thread_eigen=false`, `--xla_cpu_parallel_codegen_split_count=1` or
-`jax_cpu_enable_async_dispatch=False`. `nest_mjx.trials` therefore runs CPU batches in
+`jax_cpu_enable_async_dispatch=False`. `nest_mjx.evaluation.trials` therefore runs CPU batches in
 chunks of `CPU_CHUNK` envs.
 """
 
@@ -20,7 +20,7 @@ import time
 CHILD = """
 import sys, jax
 from mujoco import mjx
-from nest_mjx.simulator import Simulator
+from nest_mjx.sim.simulator import Simulator
 from waves import sample_sea_states
 sim = Simulator()
 state = jax.jit(sim.reset)(jax.random.PRNGKey(0), sample_sea_states(jax.random.PRNGKey(1), int(sys.argv[1])))

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 
 from nest_mjx.rotations import mat_from_rpy, rpy_from_mat
-from nest_mjx.simulator import Command, SimState, Simulator
+from nest_mjx.sim.simulator import Command, SimState, Simulator
 
 
 class StabiliserObs(NamedTuple):

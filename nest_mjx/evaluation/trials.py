@@ -16,8 +16,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nest_mjx.simulator import Simulator
-from nest_mjx.stabilisers import Stabiliser, baseline, observe
+from nest_mjx.sim.simulator import Simulator
+from nest_mjx.control.stabilisers import Stabiliser, baseline, observe
 from waves import SeaState
 from waves.sea_state import FETCH_M
 from waves.spectra import eckv_omega_c_from_fetch
@@ -33,7 +33,7 @@ def default_simulator() -> Simulator:
 
 SENSOR_STREAM = 0x5E50  # folded into a trial's sea key to seed its sensors
 #: XLA:CPU in jaxlib 0.10 deadlocks in a batched `mjx.step` somewhere between 192 and 256
-#: envs (every thread idle, the result never arrives; bench/cpu_batch_hang.py): CPU trials
+#: envs (every thread idle, the result never arrives; docs/xla_cpu_batch_hang.py): CPU trials
 #: run in chunks below that (and train.py refuses more than 192 envs on a CPU).
 CPU_CHUNK = 128
 

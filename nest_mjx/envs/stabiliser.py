@@ -17,10 +17,8 @@ so it pays for a low mean tilt (the paper's efficacy), for time below 1 deg, and
 little for smooth commands. A non-finite physics state sets `info["nonfinite"]` and
 ends the episode; `FreshSeaAutoReset` then restarts it on a fresh sea.
 
-Brax's own `AutoResetWrapper` would restore each env's *first* state (the same sea
-forever); `FreshSeaAutoReset` resets finished envs with a fresh key instead, keeps the
-episode's true last observation in `info["last_obs"]`, and skips the reset computation
-entirely on steps where no env finished.
+Training wraps it in `FreshSeaAutoReset` (`nest_mjx.envs.autoreset`): a finished env
+restarts on a fresh sea, not on its first one as Brax's `AutoResetWrapper` would.
 """
 
 from __future__ import annotations
@@ -28,11 +26,12 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 from brax.envs import register_environment
-from brax.envs.base import Env, State, Wrapper
+from brax.envs.base import Env, State
 from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 
-from nest_mjx.simulator import Command, SimConfig, Simulator
-from nest_mjx.stabilisers import observe_one
+from nest_mjx.sim.simulator import Command, SimConfig, Simulator
+from nest_mjx.control.stabilisers import observe_one
+from nest_mjx.envs.autoreset import FreshSeaAutoReset
 from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
@@ -98,35 +97,6 @@ class NestStabiliserEnv(Env):
         )
 
 
-class FreshSeaAutoReset(Wrapper):
-    """Batched auto-reset that restarts finished envs on a fresh sea (new key each time)."""
-
-    def reset(self, rng: jax.Array) -> State:
-        state = self.env.reset(rng)
-        state.info["last_obs"] = state.obs
-        return state
-
-    def step(self, state: State, action: jax.Array) -> State:
-        state = self.env.step(state, action)
-        state.info["last_obs"] = state.obs
-
-        def restart(state: State) -> State:
-            keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
-            fresh = self.env.reset(keys)
-            fresh.info["last_obs"] = state.info["last_obs"]
-            done = state.done.astype(bool)
-
-            def pick(new: jax.Array, old: jax.Array) -> jax.Array:
-                return jnp.where(done.reshape(done.shape + (1,) * (old.ndim - 1)), new, old)
-
-            carried = {"last_obs": state.info["last_obs"], "truncation": state.info["truncation"], "nonfinite": state.info["nonfinite"]}
-            merged = jax.tree.map(pick, fresh.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
-            merged.info.update(carried)
-            return merged
-
-        return jax.lax.cond(jnp.any(state.done > 0), restart, lambda s: s, state)
-
-
 def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig()) -> Env:
     """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset."""
     return FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config), episode_steps, 1)))
@@ -134,4 +104,4 @@ def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfi
 
 register_environment("nest_stabiliser", NestStabiliserEnv)
 
-__all__ = ["FreshSeaAutoReset", "NestStabiliserEnv", "make_training_env"]
+__all__ = ["NestStabiliserEnv", "make_training_env"]

@@ -27,6 +27,7 @@ import jax
 import jax.numpy as jnp
 
 from nest_mjx.rotations import as_matrix
+from waves import GRAVITY
 
 Array = jax.Array
 
@@ -58,8 +59,8 @@ class ImuParams:
       of the attitude error.
     - accel_bias_walk 1.3e-4 m/s^2/sqrt(s) with accel_bias_tau 300 s: levels off
       at 0.16 mg, a bias instability of ~0.1 mg.
-    - gravity 9.81 m/s^2: MuJoCo's default |opt.gravity|, so that a body at rest
-      reads exactly the gravity the simulator applies.
+    - gravity: `waves.GRAVITY`, the simulator's |opt.gravity|, so that a body at rest
+      reads exactly the gravity the simulator applies (datasheet mg convert with g0).
     """
 
     gyro_noise_density: float = 0.01 * _DEG
@@ -70,7 +71,7 @@ class ImuParams:
     accel_turn_on_sigma: float = 3e-3 * _G0
     accel_bias_walk: float = 1.3e-4
     accel_bias_tau: float = 300.0
-    gravity: float = 9.81
+    gravity: float = GRAVITY
 
     @classmethod
     def noiseless(cls) -> "ImuParams":

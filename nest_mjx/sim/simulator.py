@@ -1,0 +1,194 @@
+"""The batched Nest USV simulator: MJX vessel + 3-RPU Nest in FFT waves, with its low-level layers.
+
+One control step (default 50 Hz) of every env, as `Simulator.step_one` reads:
+  1. the low-level layers (`low_level_step`): the stabiliser's command (platform roll/pitch
+     rates) and the heave loop update the Nest setpoint (workspace projection,
+     anti-windup), inverse kinematics gives leg targets, the position hold the thrusts;
+  2. the wave heads of the env's tile are computed once, at the middle of the step
+     (the surface is held over the substeps; the hull pose is not);
+  3. `substeps` physics steps (default 4, so 200 Hz): leg drivers, then the hull wrench
+     (`HullForces`: mesh hydrostatics + damping + wind) recomputed from the *current*
+     pose, plus the optional per-substep force hook, into `xfrc_applied`; `mjx.step`;
+  4. the sensors sample once and the filters update.
+Everything is a pure function of `SimState`; `Simulator.reset` and `Simulator.step`
+take and return batched states (leading env axis) and are jit-compatible.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from mujoco import mjx
+
+from nest_mjx.nest.kinematics import forward_kinematics
+from nest_mjx.nest.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
+from nest_mjx.rotations import quat_from_rpy, tilt
+from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, rest_readings, sense
+from nest_mjx.sim.config import ForceHook, SimConfig
+from nest_mjx.sim.hull_forces import HullForces
+from nest_mjx.sim.layout import ModelLayout
+from nest_mjx.sim.low_level import (
+    Command,
+    HoldState,
+    NestSetpoint,
+    init_hold,
+    init_setpoint,
+    locked_command,
+    low_level_step,
+)
+from nest_mjx.vessel.mjcf import vessel_model
+from waves import SeaState, WaveField, WaveSpectrum, field_at, make_spectrum, sample_height, wrap_time
+
+
+class SimState(NamedTuple):
+    """The complete state of one env (batched: a leading env axis on every leaf)."""
+
+    data: mjx.Data
+    spectrum: WaveSpectrum  # this env's tile, leaves without the batch axis
+    sea: SeaState  # this env's sea state, scalar leaves
+    time: jax.Array  # s, wrapped into the wave repeat period
+    drivers: LegDriverState
+    setpoint: NestSetpoint
+    hold: HoldState
+    sensors: SensorState
+    readings: Readings
+    key: jax.Array
+    nonfinite: jax.Array  # () bool: the physics went non-finite this step (the env must reset)
+
+
+class Simulator:
+    """Builds the MJX model once; `reset` and `step` act on batched `SimState`s."""
+
+    def __init__(self, config: SimConfig = SimConfig()) -> None:
+        self.config = config
+        self.model = vessel_model(config.vessel)
+        self.mjx_model = mjx.put_model(self.model, impl="jax")
+        self.layout = ModelLayout(self.model)
+        self.hull = HullForces(config, self.model, self.layout.hull_id)
+
+    # --- ground truth (scoring only) --------------------------------------------------
+    def tilts(self, state: SimState) -> tuple[jax.Array, jax.Array]:
+        """Ground-truth (deck tilt, Nest tilt), rad: angle between each surface normal and world up."""
+        return tilt(self.layout.hull_motion(state.data).quat), tilt(self.layout.plate_motion(state.data).quat)
+
+    def nest_error_one(self, state: SimState) -> jax.Array:
+        """Setpoint minus the encoder-measured deck-relative platform (roll, pitch), (2,)."""
+        roll, pitch, _ = forward_kinematics(self.config.vessel.nest, self.layout.leg_lengths(state.data))
+        return jnp.stack([state.setpoint.roll - roll, state.setpoint.pitch - pitch])
+
+    # --- one env ----------------------------------------------------------------------
+    def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
+        """One env at its still-water design pose, at rest."""
+        data = mjx.make_data(self.mjx_model, impl="jax")
+        k_sensors, k_next = jax.random.split(key)
+        return self._with_sensors(
+            SimState(
+                data=data,
+                spectrum=spectrum,
+                sea=sea,
+                time=jnp.zeros((), jnp.float32),
+                drivers=init_leg_drivers(self.config.vessel.nest),
+                setpoint=init_setpoint(),
+                hold=init_hold(),
+                sensors=None,
+                readings=None,
+                key=k_next,
+                nonfinite=jnp.zeros((), bool),
+            ),
+            k_sensors,
+        )
+
+    def _with_sensors(self, state: SimState, key: jax.Array) -> SimState:
+        """Fresh sensors (biases, filters) and the first readings for the state's current pose."""
+        vessel, platform = self.layout.hull_motion(state.data), self.layout.plate_motion(state.data)
+        sensors = init_sensors(key, vessel, platform, self.config.sensors)
+        return state._replace(sensors=sensors, readings=rest_readings(vessel, platform))
+
+    def place_hull(self, state: SimState, pos: jax.Array, quat: jax.Array) -> SimState:
+        """Move one env's hull to (pos, quat) at rest, legs at mid-stroke, chain closed."""
+        return self._with_sensors(state._replace(data=self.layout.at_rest(state.data, pos, quat)), state.key)
+
+    def settle_on_surface(self, state: SimState) -> SimState:
+        """Place one env's hull on the local wave surface: a plane fitted under its vertices.
+
+        Heave from the plane's height (plus the still-water CoM height), roll and pitch
+        from its slopes; started at rest, the hull then needs ~1 s, not ~10 s, to settle.
+        """
+        spectrum = jax.tree.map(lambda x: x[None], state.spectrum)
+        heights = field_at(self.config.grid, spectrum, state.time, slopes=False)
+        xy = self.hull.vertices[:, :2]
+        surface = sample_height(heights, xy[None])[0]
+        basis = jnp.concatenate([jnp.ones((xy.shape[0], 1)), xy], axis=1)
+        (mean, slope_x, slope_y), *_ = jnp.linalg.lstsq(basis, surface)
+        quat = quat_from_rpy(jnp.arctan(slope_y), -jnp.arctan(slope_x), 0.0)
+        return self.place_hull(state, self.layout.design_hull_pos + jnp.array([0.0, 0.0, 1.0]) * mean, quat)
+
+    def step_one(self, state: SimState, command: Command) -> SimState:
+        """One control step of one env (see the module docstring for its four stages)."""
+        cfg = self.config
+        setpoint, hold, leg_targets, thrust = low_level_step(
+            state.setpoint, state.hold, command, state.readings, cfg.control_dt, cfg.vessel, cfg.low_level
+        )
+        heads = self.hull.wave_heads(jax.tree.map(lambda x: x[None], state.spectrum), state.time + 0.5 * cfg.control_dt)
+        data, drivers = self._physics(state.data, state.drivers, leg_targets, thrust, heads, state.sea)
+        key, k_sense = jax.random.split(state.key)
+        sensors, readings = sense(
+            state.sensors, k_sense, self.layout.hull_motion(data), self.layout.plate_motion(data), cfg.control_dt, cfg.sensors
+        )
+        finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+        return state._replace(
+            data=data,
+            time=wrap_time(state.time + cfg.control_dt, cfg.grid),
+            drivers=drivers,
+            setpoint=setpoint,
+            hold=hold,
+            sensors=sensors,
+            readings=readings,
+            key=key,
+            nonfinite=~finite,
+        )
+
+    def _physics(
+        self,
+        data: mjx.Data,
+        drivers: LegDriverState,
+        leg_targets: jax.Array,
+        thrust: jax.Array,
+        heads: WaveField,
+        sea: SeaState,
+    ) -> tuple[mjx.Data, LegDriverState]:
+        """`substeps` physics steps with the surface held: leg drivers, hull wrench, force hook, `mjx.step`."""
+        cfg = self.config
+        hook_sea = jax.tree.map(lambda x: x[None], sea)
+
+        def substep(carry: tuple[mjx.Data, LegDriverState], _: None) -> tuple[tuple[mjx.Data, LegDriverState], None]:
+            data, drivers = carry
+            drivers, legs = step_leg_drivers(drivers, leg_targets, cfg.vessel.timestep, cfg.vessel.nest)
+            wrench = self.hull.wrench(self.layout.hull_motion(data), heads, sea)
+            xfrc = jnp.zeros((self.layout.nbody, 6), jnp.float32).at[self.layout.hull_id].set(wrench)
+            if cfg.force_hook is not None:
+                xfrc = xfrc + cfg.force_hook(data, heads, hook_sea)
+            data = data.replace(ctrl=jnp.concatenate([thrust, legs]), xfrc_applied=xfrc)
+            return (mjx.step(self.mjx_model, data), drivers), None
+
+        (data, drivers), _ = jax.lax.scan(substep, (data, drivers), None, length=cfg.substeps)
+        return data, drivers
+
+    # --- batched API ----------------------------------------------------------------
+    def reset(self, key: jax.Array, sea: SeaState) -> SimState:
+        """Fresh envs, one per sea state (batched), vessel floating level at its still-water draft.
+
+        `key` seeds the sensors: one PRNG key split over the batch, or one key per env (B, 2).
+        """
+        spectrum = make_spectrum(self.config.grid, sea)
+        keys = key if key.ndim == 2 else jax.random.split(key, sea.wind_speed.shape[0])
+        return jax.vmap(self.reset_one)(keys, spectrum, sea)
+
+    def step(self, state: SimState, command: Command) -> SimState:
+        """Advance every env by one control step."""
+        return jax.vmap(self.step_one)(state, command)
+
+
+__all__ = ["Command", "ForceHook", "SimConfig", "SimState", "Simulator", "locked_command"]
