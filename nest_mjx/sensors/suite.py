@@ -69,6 +69,17 @@ class SensorSuite:
     gps: GpsParams = GpsParams()
 
 
+#: The named suites `eval.py --sensors` and `train.py --sensors` choose from: the sensors as
+#: built; the same with the accelerometers' turn-on offset calibrated away; noiseless,
+#: bias-free IMUs (the attitude filter still runs, so the wave-induced accelerations it
+#: mistakes for tilt remain; Gazebo's IMU, which the paper used, reports the true attitude).
+SENSOR_SUITES: dict[str, SensorSuite] = {
+    "as-built": SensorSuite(),
+    "no-offset": SensorSuite(imu=ImuParams(accel_turn_on_sigma=0.0)),
+    "ideal": SensorSuite(imu=ImuParams.noiseless()),
+}
+
+
 def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite: SensorSuite) -> SensorState:
     """Fresh biases and drifts; attitude filters start converged on the truth."""
     k_v, k_p, k_g = jax.random.split(key, 3)
@@ -131,4 +142,4 @@ def sense(
     return new_state, readings
 
 
-__all__ = ["BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "rest_readings", "sense"]
+__all__ = ["SENSOR_SUITES", "BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "rest_readings", "sense"]
