@@ -1,10 +1,11 @@
 """Train the SAC deck stabiliser over many sea states at once: `python train.py --sea rough`.
 
 Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics.csv,
-log.txt, checkpoint.npz (every two minutes and on Ctrl-C; `--resume DIR` continues it
-exactly), policy.npz (the exported actor, numpy-only inference), and learning_curve.png
-(efficacy against wall time) when matplotlib is installed. It sizes itself to the
-machine: thousands of envs on a GPU, a small batch that finishes in minutes on a CPU.
+log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
+logged; `--resume DIR` continues it exactly, row for row and bit for bit), policy.npz (the
+exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time)
+when matplotlib is installed. It sizes itself to the machine: thousands of envs on a GPU,
+a small batch that finishes in minutes on a CPU.
 Bad input exits with status 2 and one `train.py: ...` line. (The lander joins later.)
 """
 
@@ -16,13 +17,16 @@ import dataclasses
 import json
 import math
 import os
+import signal
 import sys
+import tempfile
+import threading
 import time
 
 from nest_mjx.cli import OneLineParser, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
-CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (bench/cpu_batch_hang.py)
+CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (docs/xla_cpu_batch_hang.py)
 SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per epoch beside the env metrics
 # Discount: a 2-step horizon. The Nest answers a rate command within ~3 control steps (the
 # legs' 60 ms lag), the reward is dense, and the memoryless policy cannot exploit wave
@@ -62,7 +66,7 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
     envs = args.envs or (1024 if gpu else 32)
     if not gpu and envs > CPU_MAX_ENVS:
         parser.error(f"--envs {envs}: on a CPU at most {CPU_MAX_ENVS} (XLA:CPU hangs in a wider batched mjx.step; "
-                     "bench/cpu_batch_hang.py)")
+                     "docs/xla_cpu_batch_hang.py)")
     steps = args.steps or (envs * 25_000 if gpu else 40_000)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
@@ -95,6 +99,41 @@ def _train_config(settings: dict):
     )
 
 
+def _write_atomically(path: str, write, mode: str = "w") -> None:
+    """write(file) into a temporary file beside path, fsync it, then os.replace it onto path (all or nothing)."""
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=f".tmp-{os.path.basename(path)}-")
+    try:
+        with os.fdopen(fd, mode, **({"newline": "", "encoding": "utf-8"} if "b" not in mode else {})) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    _fsync_dir(os.path.dirname(os.path.abspath(path)))
+
+
+def _fsync_dir(folder: str) -> None:
+    """Make a rename in folder durable (where the OS lets a directory be fsynced)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _write_rows(f, rows: list[dict]) -> None:
+    writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+
+
 def _plot(rows: list[dict], folder: str) -> None:
     try:
         import matplotlib
@@ -123,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from agents.export import actor_policy
     from agents.sac_train import load_checkpoint, make_train, save_checkpoint
-    from nest_mjx.stabiliser_env import make_training_env
+    from nest_mjx.envs.stabiliser import make_training_env
 
     config = _train_config(settings)
     env = make_training_env(settings["sea"], settings["episode_steps"])
@@ -135,6 +174,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.resume:
         state, extra = load_checkpoint(checkpoint, state)
         rows = extra.get("rows", [])
+        saved_steps, logged_steps = int(state.env_steps), (rows[-1]["env_steps"] if rows else 0)
+        if saved_steps != logged_steps:  # a checkpoint from before the fix: its state ran ahead of its rows
+            parser.error(f"--resume {args.resume!r}: the checkpoint holds {saved_steps} steps but its metrics end at "
+                         f"{logged_steps}; it cannot continue exactly (start a new run)")
     else:
         with open(os.path.join(folder, "config.json"), "w", encoding="utf-8") as f:
             json.dump(settings | {"train_config": dataclasses.asdict(config)}, f, indent=2, default=str)
@@ -146,19 +189,37 @@ def main(argv: list[str] | None = None) -> int:
         log.flush()
 
     def save() -> None:
+        """The checkpoint, metrics.csv and policy.npz of the state after the last logged epoch, each atomically."""
         save_checkpoint(checkpoint, state, {"rows": rows})
         if rows:
-            with open(os.path.join(folder, "metrics.csv"), "w", newline="", encoding="utf-8") as f:
-                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-                writer.writeheader()
-                writer.writerows(rows)
-        actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
-                     config.sac.obs_clip).save(os.path.join(folder, "policy.npz"))
+            _write_atomically(os.path.join(folder, "metrics.csv"), lambda f: _write_rows(f, rows))
+        policy = actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
+                              config.sac.obs_clip)
+        _write_atomically(os.path.join(folder, "policy.npz"), policy.save, "wb")
 
     say(f"training the stabiliser on {settings['sea']} seas: {config.num_envs} envs, {config.total_env_steps} "
         f"transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
     first_epoch = len(rows)
     last_save = time.perf_counter()
+    # Ctrl-C only asks to stop: the epoch in flight finishes and is logged, then the checkpoint is
+    # saved, so the saved state is always the one after the last row. (Raised mid-epoch, a
+    # KeyboardInterrupt left `state` either donated to the running epoch or, as it mostly lands
+    # while the host waits for that epoch's metrics, already one epoch ahead of `rows`.) A second
+    # Ctrl-C quits at once, leaving the last checkpoint, which is written atomically, as it was.
+    interrupted = False
+
+    def request_stop(signum, frame) -> None:
+        nonlocal interrupted
+        interrupted = True
+        signal.signal(signal.SIGINT, previous_handler)
+        # os.write, not print: a signal handler may run in the middle of another print.
+        os.write(2, b"Ctrl-C: stopping after this epoch, then saving the checkpoint (Ctrl-C again quits unsaved)\n")
+
+    previous_handler = signal.getsignal(signal.SIGINT)
+    if previous_handler is None:  # set outside Python: fall back to Python's own
+        previous_handler = signal.default_int_handler
+    if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread only
+        signal.signal(signal.SIGINT, request_stop)
     try:
         for epoch in range(first_epoch, config.num_epochs):
             tick = time.perf_counter()
@@ -185,16 +246,30 @@ def main(argv: list[str] | None = None) -> int:
                 f"efficacy {row['efficacy_pct']:.1f} %  below 1 deg {row['below_1deg_pct']:.1f} %  "
                 f"Nest {nest:.3f} deg  non-finite {row['nonfinite_total']}  alpha {row['alpha']:.2g}  "
                 f"entropy {row['entropy']:.2f}  Q {row['q_mean']:.1f}  ETA {eta:.0f} s")
+            if interrupted:
+                break
             if time.perf_counter() - last_save > CHECKPOINT_SECONDS:
                 save()
                 last_save = time.perf_counter()
             if args.max_minutes and time.perf_counter() - start > 60.0 * args.max_minutes:
                 say(f"stopping at the {args.max_minutes:g}-minute limit after {row['env_steps']} steps")
                 break
+        if interrupted and len(rows) < config.num_epochs:  # (in the last epoch, a Ctrl-C just lets the run finish)
+            save()
+            say(f"interrupted after epoch {len(rows)}: checkpoint saved; "
+                f"continue with python train.py --resume {folder}")
+            log.close()
+            return 130
     except KeyboardInterrupt:
-        save()
-        say(f"interrupted: checkpoint saved; continue with python train.py --resume {folder}")
+        if os.path.isfile(checkpoint):
+            say(f"interrupted: not saved; the last checkpoint stands: python train.py --resume {folder}")
+        else:
+            say("interrupted: not saved, and no checkpoint written yet")
+        log.close()
         return 130
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, previous_handler)
     save()
     _plot(rows, folder)
     say(f"done in {time.perf_counter() - start:.0f} s (compile included); policy at {os.path.join(folder, 'policy.npz')}")

@@ -2,7 +2,11 @@
 
 Evaluation runs a trained policy inside the jitted, batched simulator, where numpy
 cannot go; this applies the validated file's arrays with jax.numpy, with the formula
-`agents.inference` documents (normalise, clip, MLP, tanh, rescale).
+`agents.inference` documents (normalise, clip, MLP, tanh, rescale), in the same order
+of operations. Its matmuls run in full float32 (`Precision.HIGHEST`, per call, not a
+global flag): at JAX's default precision a GPU rounds their inputs to TF32 (10-bit
+mantissa), and the evaluated policy would no longer be the exported one. With it the
+actions match the numpy policy to ~1e-6 (tests/test_inference_numpy_only.py).
 """
 
 from __future__ import annotations
@@ -48,11 +52,11 @@ def apply_policy(params: PolicyParams, obs: jax.Array, activation: str) -> jax.A
     x = jnp.clip((obs - params.obs_mean) / params.obs_std, -params.obs_clip, params.obs_clip)
     last = len(params.weights) - 1
     for i, (w, b) in enumerate(zip(params.weights, params.biases)):
-        x = x @ w + b
+        x = jnp.matmul(x, w, precision=jax.lax.Precision.HIGHEST) + b
         if i < last:
             x = ACTIVATIONS[activation](x)
     unit = jnp.tanh(x)
-    return params.action_low + (unit + 1.0) * (params.action_high - params.action_low) / 2.0
+    return params.action_low + (unit + 1.0) * 0.5 * (params.action_high - params.action_low)
 
 
 __all__ = ["PolicyParams", "apply_policy", "policy_params"]

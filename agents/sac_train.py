@@ -302,7 +302,11 @@ def _stored_spec(leaf: Any) -> tuple[tuple[int, ...], np.dtype]:
 
 
 def save_checkpoint(path: str, loop_state: PyTree, extra: dict | None = None) -> None:
-    """Write every leaf of loop_state (keyed by its tree path) plus JSON `extra` to one .npz, atomically."""
+    """Write every leaf of loop_state (keyed by its tree path) plus JSON `extra` to one .npz, atomically.
+
+    Temporary file beside path, fsync, os.replace, fsync of the folder: a crash leaves the old
+    checkpoint or the new one, never a torn file.
+    """
     arrays = {
         jax.tree_util.keystr(p): np.asarray(jax.random.key_data(x) if _is_key(x) else x)
         for p, x in jax.tree_util.tree_flatten_with_path(loop_state)[0]
@@ -319,6 +323,16 @@ def save_checkpoint(path: str, loop_state: PyTree, extra: dict | None = None) ->
     except BaseException:
         os.unlink(tmp)
         raise
+    try:  # make the rename itself durable (POSIX; skipped where a directory cannot be opened or fsynced)
+        dir_fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dir_fd)
+    except OSError:
+        pass
+    finally:
+        os.close(dir_fd)
 
 
 def load_checkpoint(path: str, template: PyTree) -> tuple[PyTree, dict]:

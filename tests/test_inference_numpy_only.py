@@ -1,8 +1,13 @@
-"""agents/inference.py runs a policy in a Python where importing jax fails."""
+"""agents/inference.py runs a policy in a Python where importing jax fails, and is the policy eval.py runs in JAX."""
 
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
 
 SCRIPT = textwrap.dedent(
     """
@@ -36,3 +41,46 @@ def test_inference_runs_without_jax(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("ok")
+
+
+# ---------------------------------------------------------------- the evaluated policy is the exported one
+
+SHIPPED = ROOT / "weights" / "stabiliser.npz"
+RECORDED = ROOT / "tests" / "data" / "stabiliser_observations.npz"  # tests/data/record_observations.py
+
+
+def _observation_batch(policy) -> np.ndarray:
+    """Real observations (recorded from the simulator with this policy acting in calm, moderate and rough seas),
+    and draws around the policy's own normaliser at 1, 3 and 30 std (the last past the obs clip)."""
+    with np.load(RECORDED) as f:
+        recorded = f["obs"]
+    assert recorded.shape == (192, 10) and np.all(np.isfinite(recorded))
+    rng = np.random.default_rng(0)
+    drawn = [policy.obs_mean + scale * policy.obs_std * rng.standard_normal((64, policy.obs_dim))
+             for scale in (1.0, 3.0, 30.0)]
+    return np.concatenate([recorded, *drawn, np.zeros((1, policy.obs_dim))]).astype(np.float32)
+
+
+def test_the_jax_policy_eval_runs_matches_the_numpy_policy_on_the_shipped_weights():
+    import jax
+    import jax.numpy as jnp
+
+    from agents.inference import Policy
+    from agents.jax_policy import apply_policy, policy_params
+
+    policy = Policy.load(str(SHIPPED))
+    obs = _observation_batch(policy)
+    params, activation = policy_params(policy)
+    act = jax.jit(lambda p, o: apply_policy(p, o, activation))
+    a_jax, a_numpy = np.asarray(act(params, jnp.asarray(obs))), policy(obs)
+    assert a_jax.shape == a_numpy.shape == (len(obs), 2)
+    assert np.abs(a_numpy).max() > 0.1  # the batch exercises the policy, not only its zero
+    assert float(np.abs(a_jax - a_numpy).max()) <= 1e-5
+
+    # Full float32 on every backend, not only on this CPU: each matmul asks for HIGHEST precision
+    # (at the default, a GPU rounds matmul inputs to TF32 and the actions drift by ~1e-3).
+    jaxpr = jax.make_jaxpr(lambda p, o: apply_policy(p, o, activation))(params, obs)
+    dots = [e for e in jaxpr.jaxpr.eqns if e.primitive.name == "dot_general"]
+    assert len(dots) == len(policy.weights)
+    highest = jax.lax.Precision.HIGHEST
+    assert all(e.params["precision"] in ((highest, highest), highest) for e in dots), [e.params for e in dots]

@@ -1,8 +1,11 @@
-"""train.py end to end at toy size: bad input, the run folder, the exported policy, and eval.py on it."""
+"""train.py end to end at toy size: bad input, the run folder, the exported policy, eval.py on it, exact resume."""
 
 from __future__ import annotations
 
+import csv
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -16,7 +19,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _run(script: str, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, script, *args], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    import jax
+
+    # The session's persistent compilation cache (conftest.py), so that a program compiled in a
+    # child (the toy run's epoch) is not compiled again in this process (the resume test) or the next child.
+    cache = {"JAX_COMPILATION_CACHE_DIR": os.path.abspath(jax.config.jax_compilation_cache_dir),
+             "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": str(jax.config.jax_persistent_cache_min_compile_time_secs)}
+    return subprocess.run([sys.executable, script, *args], cwd=ROOT, capture_output=True, text=True, timeout=900,
+                          env=os.environ | cache)
 
 
 @pytest.mark.parametrize(
@@ -31,10 +41,13 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     assert len(lines) == 1 and lines[0].startswith("train.py: ") and "Traceback" not in proc.stderr
 
 
+TOY_ARGS = ["--sea", "calm", "--envs", "2", "--steps", "600"]  # 3 epochs of 200 transitions; learning from epoch 2
+
+
 @pytest.fixture(scope="module")
 def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("runs") / "toy"
-    proc = _run("train.py", "--sea", "calm", "--envs", "2", "--steps", "200", "--out", str(folder))
+    proc = _run("train.py", *TOY_ARGS, "--out", str(folder))
     assert proc.returncode == 0, proc.stderr[-2000:]
     return folder
 
@@ -62,3 +75,101 @@ def test_eval_runs_the_exported_policy(run_folder: Path, tmp_path: Path) -> None
     assert proc.returncode == 0, proc.stderr[-2000:]
     trials = json.loads(out.read_text())["trials"]
     assert len(trials) == 15 and all(t["controller"] == "sac" for t in trials)
+
+
+# ---------------------------------------------------------------- exact resume
+
+TIMING_COLUMNS = ("wall_s", "steps_per_s")
+
+
+class _Trainer:
+    """train.main in this process, with make_train compiled once for every run, and Ctrl-C on cue.
+
+    `ctrl_c=(epoch, where)` raises a real SIGINT during that epoch (1-based, counted within
+    the call): where "dispatch" inside the epoch_fn call, after the epoch is launched; where
+    "wait" while the host waits for that epoch's metrics (jax.device_get), where a user's
+    Ctrl-C mostly lands.
+    """
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        import jax
+
+        import agents.sac_train as sac_train
+
+        monkeypatch.syspath_prepend(str(ROOT))
+        import train
+
+        self.train, self.compiled, self.ctrl_c = train, {}, None
+        self.calls, self.pending = 0, None
+        real_make_train, real_device_get = sac_train.make_train, jax.device_get
+
+        def make_train(env, config):
+            if config not in self.compiled:
+                self.compiled[config] = real_make_train(env, config)
+            init_fn, epoch_fn = self.compiled[config]
+
+            def cued_epoch_fn(state):
+                self.calls += 1
+                state, metrics = epoch_fn(state)  # asynchronous: the epoch is still running
+                if self.ctrl_c == (self.calls, "dispatch"):
+                    signal.raise_signal(signal.SIGINT)
+                elif self.ctrl_c == (self.calls, "wait"):
+                    self.pending = metrics
+                return state, metrics
+
+            return init_fn, cued_epoch_fn
+
+        def device_get(x):
+            if x is self.pending:
+                self.pending = None
+                signal.raise_signal(signal.SIGINT)
+            return real_device_get(x)
+
+        monkeypatch.setattr(sac_train, "make_train", make_train)
+        monkeypatch.setattr(jax, "device_get", device_get)
+
+    def __call__(self, *args: str, ctrl_c: tuple[int, str] | None = None) -> int:
+        self.calls, self.ctrl_c, self.pending = 0, ctrl_c, None
+        return self.train.main(list(args))
+
+
+@pytest.fixture(scope="module")
+def trainer():
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        yield _Trainer(monkeypatch)
+
+
+def _rows(folder: Path) -> list[dict]:
+    with open(folder / "metrics.csv", newline="") as f:
+        return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in csv.DictReader(f)]
+
+
+def _arrays(path: Path, skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files if k not in skip}
+
+
+def _assert_bitwise_equal(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, k
+        assert a[k].tobytes() == b[k].tobytes(), f"{k} differs"
+
+
+@pytest.mark.parametrize("where", ["wait", "dispatch"])
+def test_ctrl_c_then_resume_equals_the_uninterrupted_run(run_folder: Path, trainer, tmp_path: Path, where: str) -> None:
+    # run_folder: the same run uninterrupted, in a process of its own.
+    folder = tmp_path / "interrupted"
+    assert trainer(*TOY_ARGS, "--out", str(folder), ctrl_c=(2, where)) == 130
+    # The epoch in flight finished and was logged: the checkpoint is the state after the last row.
+    stopped = _rows(folder)
+    assert [r["epoch"] for r in stopped] == ["1", "2"]
+    assert int(_arrays(folder / "checkpoint.npz")[".env_steps"]) == int(stopped[-1]["env_steps"]) == 400
+    assert "interrupted after epoch 2" in (folder / "log.txt").read_text()
+
+    assert trainer("--resume", str(folder)) == 0
+    assert "epoch 3/3  600 steps" in (folder / "log.txt").read_text()
+    assert _rows(folder) == _rows(run_folder)  # row for row, timing aside
+    _assert_bitwise_equal(_arrays(folder / "policy.npz"), _arrays(run_folder / "policy.npz"))  # weight for weight
+    _assert_bitwise_equal(_arrays(folder / "checkpoint.npz", skip=("__extra__",)),  # and the rest of the state
+                          _arrays(run_folder / "checkpoint.npz", skip=("__extra__",)))
