@@ -1,5 +1,6 @@
 """Statistical and functional tests of the rotation helpers, IMU, attitude filter and GPS."""
 
+import dataclasses
 import functools
 import math
 
@@ -63,10 +64,16 @@ imu_series = jax.jit(_imu_series, static_argnames="n")
 imu_series_batch = jax.jit(jax.vmap(_imu_series, in_axes=(0, None, None, None, None, None, None)), static_argnames="n")
 
 
-@functools.partial(jax.jit, static_argnames=("imu_params", "filter_params", "n"))
-@functools.partial(jax.vmap, in_axes=(0, None, None, None, None, None))
-def wave_run(key, imu_params, filter_params, dt, n, roll_error0):
-    """Filter on the wave motion; per step: roll/pitch error, rate error, gyro-bias error."""
+@functools.partial(jax.jit, static_argnames=("imu_params", "filter_params", "n", "power_on"))
+def wave_run(keys, imu_params, filter_params, dt, n, roll_error0, power_on=False):
+    """Filter on the wave motion, one run per key; per step: roll/pitch error, rate error, gyro-bias error.
+
+    Started converged (steady gains) `roll_error0` off in roll, or from `power_on` (first sample, schedule).
+    """
+    return jax.vmap(lambda k: _wave_run_one(k, imu_params, filter_params, dt, n, roll_error0, power_on))(keys)
+
+
+def _wave_run_one(key, imu_params, filter_params, dt, n, roll_error0, power_on):
     k_init, k_run = jax.random.split(key)
     quat0 = rot.quat_multiply(wave_truth(0.0)[0], rot.quat_from_rpy(roll_error0, 0.0, 0.0))
 
@@ -78,7 +85,14 @@ def wave_run(key, imu_params, filter_params, dt, n, roll_error0):
         errors = (af.roll_pitch(filt) - rp, af.roll_pitch_rates(filt) - rp_rate, filt.gyro_bias - sensor.gyro_bias)
         return (sensor, filt), errors
 
-    carry = (imu.imu_init(k_init, imu_params), af.attitude_init(quat0))
+    sensor = imu.imu_init(k_init, imu_params)
+    if power_on:
+        quat, omega, accel, _, _ = wave_truth(0.0)
+        sensor, gyro, acc = imu.imu_measure(sensor, jax.random.fold_in(k_run, 0), imu_params, omega, accel, quat, dt)
+        filt = af.attitude_power_on(gyro, acc, rot.rpy_from_quat(quat)[2])
+    else:
+        filt = af.attitude_init(quat0)
+    carry = (sensor, filt)
     return jax.lax.scan(step, carry, jnp.arange(1, n + 1))[1]
 
 
@@ -337,7 +351,7 @@ def test_sensor_suite_sets_what_sense_reads():
 
     @functools.partial(jax.jit, static_argnames="suite")
     def platform_reading(suite, key):
-        state = sensing.init_sensors(key, still, still, suite)
+        state, _ = sensing.init_sensors(key, still, still, 0.02, suite)
 
         def body(state, k):
             state, readings = sensing.sense(state, k, still, still, 0.02, suite)
@@ -351,5 +365,40 @@ def test_sensor_suite_sets_what_sense_reads():
     ideal_err = [np.abs(platform_reading(ideal, k) - truth).max() for k in keys]
     built_err = [np.abs(platform_reading(sensing.SensorSuite(), k) - truth).max() for k in keys]
     assert max(ideal_err) < 1e-3 * DEG  # float32 filter arithmetic only
-    # 10 s in, the filter is pulling the estimate toward the offset accelerometers (3 mg = 0.17 deg, 1 sigma).
+    # 10 s after power-on the estimate sits on the offset accelerometers (3 mg = 0.17 deg, 1 sigma),
+    # the gyro bias (0.5 deg/s) mostly learnt.
     assert 0.02 * DEG < np.median(built_err) < 0.6 * DEG
+
+
+def test_power_on_starts_from_the_sensors_not_the_truth():
+    """The first readings level from one accelerometer sample: exact for ideal IMUs, off by the offset otherwise."""
+    quat = rot.quat_from_rpy(3.0 * DEG, -2.0 * DEG, 0.5)
+    still = sensing.BodyMotion(quat=quat, pos=jnp.zeros(3), vel=jnp.zeros(3), omega_body=jnp.zeros(3))
+    truth = np.array([3.0 * DEG, -2.0 * DEG])
+    keys = jax.random.split(jax.random.key(5), 16)
+    power_on = jax.jit(jax.vmap(lambda k, suite: sensing.init_sensors(k, still, still, 0.02, suite)[1], in_axes=(0, None)),
+                       static_argnums=1)
+    ideal = power_on(keys, sensing.SENSOR_SUITES["ideal"])
+    np.testing.assert_allclose(ideal.platform_rp, np.broadcast_to(truth, (16, 2)), atol=1e-5)
+    built = power_on(keys, sensing.SENSOR_SUITES["as-built"])
+    error = np.asarray(built.vessel_rp) - truth
+    # One sample: accelerometer offset (3 mg = 0.17 deg rms) plus one sample of white noise.
+    assert 0.05 * DEG < np.sqrt(np.mean(error**2)) < 0.5 * DEG
+    first = sensing.init_sensors(keys[0], still, still, 0.02, sensing.SENSOR_SUITES["as-built"])[0]
+    np.testing.assert_array_equal(first.vessel_attitude.gyro_bias, np.zeros(3))  # no bias knowledge at power-on
+    assert float(first.vessel_attitude.age) == 0.0
+
+
+def test_power_on_schedule_converges_faster_than_the_steady_gains():
+    """From power-on (zero bias estimate; the gyro's is ~0.5 deg/s), the schedule nears the wave floor within 30 s."""
+    n = round(60 / DT_FILTER)
+    keys = jax.random.split(jax.random.key(6), 8)
+    steady = dataclasses.replace(FILTER, align_kp=1e-3, align_ki=0.0)  # the steady gains from the second sample
+    cold = np.asarray(wave_run(keys, IMU, FILTER, DT_FILTER, n, 0.0, True)[0]) / DEG
+    slow = np.asarray(wave_run(keys, IMU, steady, DT_FILTER, n, 0.0, True)[0]) / DEG
+    rms = lambda e, a, b: np.sqrt((e[:, round(a / DT_FILTER) : round(b / DT_FILTER)] ** 2).mean())  # noqa: E731
+    # Measured (8 runs of the worst-case motion): 1.7 / 0.73 / 0.54 deg rms over 0-10 / 10-20 / 30-60 s,
+    # against 2.2 / 3.0 / 1.1 deg for the steady gains alone, which need minutes to learn the bias.
+    assert rms(cold, 30, 60) < 0.7
+    assert rms(cold, 10, 20) < 0.5 * rms(slow, 10, 20)
+    assert rms(cold, 30, 60) < 0.7 * rms(slow, 30, 60)

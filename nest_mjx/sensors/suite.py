@@ -3,10 +3,12 @@
 One IMU sits at the hull frame origin (the design CoM), one on the Nest's top plate;
 both are sampled at the control rate. Their accelerometers get the mean acceleration
 of the sensor point over the last control interval (finite difference of its velocity:
-a boxcar anti-alias filter, as a real IMU's digital low-pass does). Filters start
-converged on the true attitude and gyro bias, as if the boat's estimator had been
-running before the episode (they take 60-90 s to converge from scratch). Metrics never
-read these: they use ground truth.
+a boxcar anti-alias filter, as a real IMU's digital low-pass does). Everything starts
+from power-on (`init_sensors`): the filters level from their own accelerometers with a
+zero gyro-bias estimate, so an episode's first readings are sensor readings and the
+filters converge within the episode (`attitude_filter` has the schedule; the cost of
+that cold start is measured by `bench/cold_start.py`). Metrics never read these: they
+use ground truth.
 """
 
 from __future__ import annotations
@@ -17,7 +19,15 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from nest_mjx.sensors.attitude_filter import AttitudeParams, AttitudeState, attitude_init, attitude_update, roll_pitch, roll_pitch_rates
+from nest_mjx.sensors.attitude_filter import (
+    AttitudeParams,
+    AttitudeState,
+    attitude_init,
+    attitude_power_on,
+    attitude_update,
+    roll_pitch,
+    roll_pitch_rates,
+)
 from nest_mjx.sensors.gps import GpsParams, GpsState, gps_init, gps_measure
 from nest_mjx.sensors.imu import ImuParams, ImuState, imu_init, imu_measure
 from nest_mjx.rotations import quat_to_mat, rpy_from_quat
@@ -80,41 +90,22 @@ SENSOR_SUITES: dict[str, SensorSuite] = {
 }
 
 
-def init_sensors(key: jax.Array, vessel: BodyMotion, platform: BodyMotion, suite: SensorSuite) -> SensorState:
-    """Fresh biases and drifts; attitude filters start converged on the truth."""
-    k_v, k_p, k_g = jax.random.split(key, 3)
-    vessel_imu, platform_imu = imu_init(k_v, suite.imu), imu_init(k_p, suite.imu)
-    return SensorState(
-        vessel_imu=vessel_imu,
-        platform_imu=platform_imu,
-        vessel_attitude=attitude_init(vessel.quat, vessel_imu.gyro_bias),
-        platform_attitude=attitude_init(platform.quat, platform_imu.gyro_bias),
-        gps=gps_init(k_g, suite.gps),
-        vessel_vel=vessel.vel,
-        platform_vel=platform.vel,
-    )
+class _Samples(NamedTuple):
+    """One raw sample of every sensor (body-frame gyro rad/s and accelerometer m/s^2; GPS and compass)."""
+
+    gyro_v: jax.Array
+    accel_v: jax.Array
+    gyro_p: jax.Array
+    accel_p: jax.Array
+    gps_pos: jax.Array
+    gps_vel: jax.Array
+    heading: jax.Array
 
 
-def rest_readings(vessel: BodyMotion, platform: BodyMotion) -> Readings:
-    """Noise-free readings of a vessel at rest: the first observation of an episode."""
-    zero2 = jnp.zeros(2, jnp.float32)
-    return Readings(
-        vessel_rp=rpy_from_quat(vessel.quat)[:2],
-        vessel_rates=zero2,
-        platform_rp=rpy_from_quat(platform.quat)[:2],
-        platform_rates=zero2,
-        vertical_accel=jnp.zeros((), jnp.float32),
-        gps_pos=vessel.pos,
-        gps_vel=vessel.vel,
-        heading=rpy_from_quat(vessel.quat)[2],
-        yaw_rate=jnp.zeros((), jnp.float32),
-    )
-
-
-def sense(
+def _sample(
     state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
-) -> tuple[SensorState, Readings]:
-    """Sample every sensor once (one control interval `dt` after the last sample)."""
+) -> tuple[SensorState, _Samples]:
+    """Sample both IMUs and the GPS once, `dt` after the last sample (the filters are not touched)."""
     k_v, k_p, k_g = jax.random.split(key, 3)
     vessel_imu, gyro_v, accel_v = imu_measure(
         state.vessel_imu, k_v, suite.imu, vessel.omega_body, (vessel.vel - state.vessel_vel) / dt, vessel.quat, dt
@@ -122,24 +113,69 @@ def sense(
     platform_imu, gyro_p, accel_p = imu_measure(
         state.platform_imu, k_p, suite.imu, platform.omega_body, (platform.vel - state.platform_vel) / dt, platform.quat, dt
     )
-    vessel_att = attitude_update(state.vessel_attitude, gyro_v, accel_v, dt, suite.attitude)
-    platform_att = attitude_update(state.platform_attitude, gyro_p, accel_p, dt, suite.attitude)
     yaw = rpy_from_quat(vessel.quat)[2]
     gps, gps_pos, gps_vel, heading = gps_measure(state.gps, k_g, suite.gps, vessel.pos, vessel.vel, yaw, dt)
-    vertical_accel = (quat_to_mat(vessel_att.quat) @ accel_v)[2] - suite.imu.gravity
-    new_state = SensorState(vessel_imu, platform_imu, vessel_att, platform_att, gps, vessel.vel, platform.vel)
-    readings = Readings(
+    state = state._replace(
+        vessel_imu=vessel_imu, platform_imu=platform_imu, gps=gps, vessel_vel=vessel.vel, platform_vel=platform.vel
+    )
+    return state, _Samples(gyro_v, accel_v, gyro_p, accel_p, gps_pos, gps_vel, heading)
+
+
+def _readings(state: SensorState, samples: _Samples, suite: SensorSuite) -> Readings:
+    """What the controllers see, from the filters' estimates and the latest raw samples."""
+    vessel_att, platform_att = state.vessel_attitude, state.platform_attitude
+    return Readings(
         vessel_rp=roll_pitch(vessel_att),
         vessel_rates=roll_pitch_rates(vessel_att),
         platform_rp=roll_pitch(platform_att),
         platform_rates=roll_pitch_rates(platform_att),
-        vertical_accel=vertical_accel,
-        gps_pos=gps_pos,
-        gps_vel=gps_vel,
-        heading=heading,
+        vertical_accel=(quat_to_mat(vessel_att.quat) @ samples.accel_v)[2] - suite.imu.gravity,
+        gps_pos=samples.gps_pos,
+        gps_vel=samples.gps_vel,
+        heading=samples.heading,
         yaw_rate=vessel_att.rate[2],
     )
-    return new_state, readings
 
 
-__all__ = ["SENSOR_SUITES", "BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "rest_readings", "sense"]
+def init_sensors(
+    key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
+) -> tuple[SensorState, Readings]:
+    """Power-on: fresh biases and drifts, one sample of every sensor, the filters aligned from it.
+
+    Each attitude filter starts level with its own first accelerometer sample (at the
+    compass heading), with a zero gyro-bias estimate and its power-on gain schedule
+    (`attitude_filter`): no ground truth reaches the estimate. The first readings are
+    that sample. The vessel is at rest at power-on (`vessel.vel` is its velocity).
+    """
+    k_v, k_p, k_g, k_sample = jax.random.split(key, 4)
+    blank = attitude_init(jnp.array([1.0, 0.0, 0.0, 0.0], jnp.float32))
+    state = SensorState(
+        vessel_imu=imu_init(k_v, suite.imu),
+        platform_imu=imu_init(k_p, suite.imu),
+        vessel_attitude=blank,
+        platform_attitude=blank,
+        gps=gps_init(k_g, suite.gps),
+        vessel_vel=vessel.vel,
+        platform_vel=platform.vel,
+    )
+    state, samples = _sample(state, k_sample, vessel, platform, dt, suite)
+    state = state._replace(
+        vessel_attitude=attitude_power_on(samples.gyro_v, samples.accel_v, samples.heading),
+        platform_attitude=attitude_power_on(samples.gyro_p, samples.accel_p, samples.heading),
+    )
+    return state, _readings(state, samples, suite)
+
+
+def sense(
+    state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
+) -> tuple[SensorState, Readings]:
+    """Sample every sensor once (one control interval `dt` after the last sample) and update the filters."""
+    state, samples = _sample(state, key, vessel, platform, dt, suite)
+    state = state._replace(
+        vessel_attitude=attitude_update(state.vessel_attitude, samples.gyro_v, samples.accel_v, dt, suite.attitude),
+        platform_attitude=attitude_update(state.platform_attitude, samples.gyro_p, samples.accel_p, dt, suite.attitude),
+    )
+    return state, _readings(state, samples, suite)
+
+
+__all__ = ["SENSOR_SUITES", "BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "sense"]

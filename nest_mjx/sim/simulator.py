@@ -25,7 +25,7 @@ from mujoco import mjx
 from nest_mjx.nest.kinematics import forward_kinematics
 from nest_mjx.nest.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
 from nest_mjx.rotations import quat_from_rpy, tilt
-from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, rest_readings, sense
+from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, sense
 from nest_mjx.sim.config import ForceHook, SimConfig
 from nest_mjx.sim.hull_forces import HullForces
 from nest_mjx.sim.layout import ModelLayout
@@ -101,10 +101,10 @@ class Simulator:
         )
 
     def _with_sensors(self, state: SimState, key: jax.Array) -> SimState:
-        """Fresh sensors (biases, filters) and the first readings for the state's current pose."""
+        """Sensors powered on at the state's current pose: fresh biases, filters aligned from the first readings."""
         vessel, platform = self.layout.hull_motion(state.data), self.layout.plate_motion(state.data)
-        sensors = init_sensors(key, vessel, platform, self.config.sensors)
-        return state._replace(sensors=sensors, readings=rest_readings(vessel, platform))
+        sensors, readings = init_sensors(key, vessel, platform, self.config.control_dt, self.config.sensors)
+        return state._replace(sensors=sensors, readings=readings)
 
     def place_hull(self, state: SimState, pos: jax.Array, quat: jax.Array) -> SimState:
         """Move one env's hull to (pos, quat) at rest, legs at mid-stroke, chain closed."""
