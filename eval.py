@@ -1,13 +1,17 @@
 """Evaluate a Nest stabiliser on the paper's 15 trials or on N random trials per sea state.
 
     python eval.py --controller locked|pid|feedforward|sac --trials paper|N [--json FILE] [--weights PATH]
-                   [--seed S] [--warmup S] [--duration S]
+                   [--seed S] [--warmup S] [--duration S] [--directions LO HI] [--sensors as-built|no-offset|ideal]
 
 `--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
 controller) and prints its Table 1 with the paper's values beside ours, then per-sea-state
-means. `--trials N` runs N trials per sea state (directions uniform in [0, 90] deg) in one
-parallel call and prints per-sea-state means with 95 % confidence intervals. Bad input
-exits with status 2 and one `eval.py: ...` line on stderr, before anything slow is imported.
+means. `--trials N` runs N trials per sea state (directions uniform over the full circle,
+or in `--directions LO HI` deg) in one parallel call and prints per-sea-state means with
+95 % confidence intervals, then the same per sea state and quadrant (direction = where the
+waves travel, counter-clockwise from the bow; `nest_mjx.evaluation.report.QUADRANTS`).
+`--sensors` picks the simulator's sensor suite (`nest_mjx.sensors.suite.SENSOR_SUITES`,
+default as-built). Bad input exits with status 2 and one `eval.py: ...` line on stderr,
+before anything slow is imported.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import sys
 import time
 
 from nest_mjx.evaluation import report
-from nest_mjx.cli import MAX_SEED, OneLineParser, seed
+from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, seed
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
@@ -74,7 +78,20 @@ def _parser() -> OneLineParser:
                         help="unscored settling time per trial, s (default 20)")
     parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), default=60.0, metavar="S",
                         help="scored time per trial, s (default 60)")
+    parser.add_argument("--directions", type=finite_float, nargs=2, metavar=("LO", "HI"),
+                        help="--trials N: draw wave directions uniformly in [LO, HI) deg, HI - LO <= 360 "
+                             "(default 0 360: the full circle)")
+    parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES, default="as-built",
+                        help="the simulator's sensor suite (default as-built)")
     return parser
+
+
+def simulator(sensors: str):
+    """The simulator with the named sensor suite (imports jax and MuJoCo)."""
+    from nest_mjx.sensors.suite import SENSOR_SUITES
+    from nest_mjx.sim.simulator import SimConfig, Simulator
+
+    return Simulator(SimConfig(sensors=SENSOR_SUITES[sensors]))
 
 
 def _load_policy(parser: OneLineParser, path: str):
@@ -107,7 +124,13 @@ def main(argv: list[str] | None = None) -> int:
     count = len(paper_trials()) if args.trials == "paper" else args.trials * len(SEA_STATES)
     if args.seed + count - 1 > MAX_SEED:
         parser.error(f"--seed {args.seed} + {count} trials exceeds the largest seed {MAX_SEED}")
-    plan = report.paper_plan(args.seed) if args.trials == "paper" else report.random_plan(args.trials, args.seed)
+    directions = tuple(args.directions) if args.directions else report.DIRECTION_RANGE_DEG
+    if args.directions and args.trials == "paper":
+        parser.error("--directions applies to --trials N; the paper's 15 trials keep their own directions")
+    if not directions[0] < directions[1] <= directions[0] + 360.0:
+        parser.error(f"--directions {directions[0]:g} {directions[1]:g}: expected LO < HI <= LO + 360")
+    plan = (report.paper_plan(args.seed) if args.trials == "paper"
+            else report.random_plan(args.trials, args.seed, directions))
     policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
 
     start = time.perf_counter()
@@ -115,26 +138,39 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.controller not in trials.CONTROLLERS:
         parser.error(f"controller {args.controller!r} is not in nest_mjx.evaluation.trials.CONTROLLERS {trials.CONTROLLERS}")
+    from nest_mjx.sensors.suite import SENSOR_SUITES
+
+    if args.sensors not in SENSOR_SUITES:
+        parser.error(f"--sensors {args.sensors!r} is not in nest_mjx.sensors.suite.SENSOR_SUITES {tuple(SENSOR_SUITES)}")
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
     results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
-                                warmup_s=args.warmup, scored_s=args.duration, **learned)
+                                warmup_s=args.warmup, scored_s=args.duration, sim=simulator(args.sensors), **learned)
     wall_s = time.perf_counter() - start
 
     metrics, nonfinite = report.trial_metrics(results)
-    records = report.trial_records(plan, metrics, args.controller, args.duration)
+    records = report.trial_records(plan, metrics, args.controller, args.duration, args.sensors)
     summary = report.sea_state_summary(plan, metrics, nonfinite)
-    spec = "the paper's 15 conditions" if args.trials == "paper" else f"{args.trials} random per sea state"
-    print(f"controller {args.controller}: {len(plan)} trials ({spec}), seeds {plan.seeds[0]}..{plan.seeds[-1]}, "
-          f"warmup {args.warmup:g} s, scored {args.duration:g} s; cells are ours (paper)\n")
+    spec = ("the paper's 15 conditions" if args.trials == "paper"
+            else f"{args.trials} random per sea state, directions {directions[0]:g}..{directions[1]:g} deg")
+    print(f"controller {args.controller}, sensors {args.sensors}: {len(plan)} trials ({spec}), "
+          f"seeds {plan.seeds[0]}..{plan.seeds[-1]}, warmup {args.warmup:g} s, scored {args.duration:g} s; "
+          "cells are ours (paper)\n")
     if args.trials == "paper":
         print(report.format_trial_table(records, paper_trials()) + "\n")
     print(report.format_summary_table(summary, report.paper_sea_state_means()))
+    if args.trials != "paper":
+        print("\nby quadrant (direction the waves travel toward, counter-clockwise from the bow; beam stbd = "
+              "waves from starboard), mean ± 95 % CI:\n\n" + report.format_quadrant_table(summary))
     if summary["nonfinite_trials"]:
         print(f"\nn/f: the physics went non-finite in {summary['nonfinite_trials']} trial(s); left out of the means")
     print(f"\nwall time: {wall_s:.1f} s for {len(plan)} trials in one parallel run (import and compilation included)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            f.write(report.to_json(records, summary) + "\n")
+            run = {"controller": args.controller, "weights": args.weights if policy is not None else None,
+                   "sensors": args.sensors,
+                   "trials": args.trials, "directions_deg": None if args.trials == "paper" else list(directions),
+                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": args.duration}
+            f.write(report.to_json(records, summary, run) + "\n")
         print(f"wrote {args.json}")
     return 0
 

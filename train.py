@@ -23,7 +23,7 @@ import tempfile
 import threading
 import time
 
-from nest_mjx.cli import OneLineParser, positive_float, positive_int, seed
+from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (docs/xla_cpu_batch_hang.py)
@@ -49,6 +49,8 @@ def _parser() -> OneLineParser:
     parser.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     parser.add_argument("--max-minutes", type=positive_float, metavar="M",
                         help="stop after the epoch that passes M minutes of wall time, checkpointed and exported")
+    parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES,
+                        help="the simulator's sensor suite (default as-built; --resume keeps the run's own)")
     return parser
 
 
@@ -59,7 +61,11 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
         if not os.path.isfile(config_path) or not os.path.isfile(os.path.join(args.resume, "checkpoint.npz")):
             parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
         with open(config_path, encoding="utf-8") as f:
-            return json.load(f), args.resume
+            recorded = json.load(f)
+        recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
+        if args.sensors and args.sensors != recorded["sensors"]:
+            parser.error(f"--sensors {args.sensors}: the run in {args.resume!r} trains with {recorded['sensors']!r}")
+        return recorded, args.resume
     import jax
 
     gpu = jax.devices()[0].platform == "gpu"
@@ -74,7 +80,7 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
     if os.path.exists(os.path.join(folder, "checkpoint.npz")):
         parser.error(f"{folder!r} already holds a run; use --resume {folder} or another --out")
     settings = {"sea": args.sea, "envs": envs, "steps": steps, "seed": args.seed, "episode_steps": EPISODE_STEPS,
-                "device": jax.devices()[0].device_kind}
+                "sensors": args.sensors or "as-built", "device": jax.devices()[0].device_kind}
     return settings, folder
 
 
@@ -163,9 +169,15 @@ def main(argv: list[str] | None = None) -> int:
     from agents.export import actor_policy
     from agents.sac_train import load_checkpoint, make_train, save_checkpoint
     from nest_mjx.envs.stabiliser import make_training_env
+    from nest_mjx.sensors.suite import SENSOR_SUITES
+    from nest_mjx.sim.simulator import SimConfig
 
+    if settings["sensors"] not in SENSOR_SUITES:
+        parser.error(f"sensors {settings['sensors']!r} (config.json) is not in nest_mjx.sensors.suite.SENSOR_SUITES "
+                     f"{tuple(SENSOR_SUITES)}")
     config = _train_config(settings)
-    env = make_training_env(settings["sea"], settings["episode_steps"])
+    sim_config = SimConfig(sensors=SENSOR_SUITES[settings["sensors"]])
+    env = make_training_env(settings["sea"], settings["episode_steps"], sim_config)
     start = time.perf_counter()
     init_fn, epoch_fn = make_train(env, config)
     state = init_fn(jax.random.PRNGKey(settings["seed"]))
@@ -197,8 +209,8 @@ def main(argv: list[str] | None = None) -> int:
                               config.sac.obs_clip)
         _write_atomically(os.path.join(folder, "policy.npz"), policy.save, "wb")
 
-    say(f"training the stabiliser on {settings['sea']} seas: {config.num_envs} envs, {config.total_env_steps} "
-        f"transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
+    say(f"training the stabiliser on {settings['sea']} seas, sensors {settings['sensors']}: {config.num_envs} envs, "
+        f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
     first_epoch = len(rows)
     last_save = time.perf_counter()
     # Ctrl-C only asks to stop: the epoch in flight finishes and is logged, then the checkpoint is

@@ -2,9 +2,10 @@
 
     python bench/sensor_floor.py [--controllers pid feedforward sac] [--weights PATH]
 
-Runs `eval.py --trials paper`'s 15 conditions (same seeds, ground-truth metrics) with the
-simulator's sensor suite as built, with the accelerometers' turn-on offset removed (a
-perfect calibration), and with noiseless, bias-free IMUs. The controllers and the SAC
+Runs `eval.py --trials paper`'s 15 conditions (same seeds, ground-truth metrics) under each
+named suite of `nest_mjx.sensors.suite.SENSOR_SUITES` (`eval.py --sensors NAME` runs one):
+the sensors as built, the accelerometers' turn-on offset removed (a perfect calibration,
+no-offset), and noiseless, bias-free IMUs (ideal). The controllers and the SAC
 weights are unchanged (the policy was trained with the sensors as built), so the gaps
 bound what better sensing alone would buy. ~1-2 minutes per row on a 2-core CPU.
 """
@@ -12,7 +13,6 @@ bound what better sensing alone would buy. ~1-2 minutes per row on a 2-core CPU.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -22,18 +22,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from eval import policy_stabiliser  # noqa: E402
+from eval import policy_stabiliser, simulator  # noqa: E402
 from nest_mjx.evaluation import report, trials  # noqa: E402
-from nest_mjx.sensors.imu import ImuParams  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
-from nest_mjx.sensors.suite import SensorSuite  # noqa: E402
-from nest_mjx.sim.simulator import SimConfig, Simulator  # noqa: E402
-
-SUITES = {
-    "as built": SensorSuite(),
-    "no accel offset": SensorSuite(imu=ImuParams(accel_turn_on_sigma=0.0)),
-    "ideal IMUs": SensorSuite(imu=ImuParams.noiseless()),
-}
+from nest_mjx.sensors.suite import SENSOR_SUITES  # noqa: E402
 
 
 def main() -> None:
@@ -47,8 +39,8 @@ def main() -> None:
     learned = {"stabiliser": policy_stabiliser(Policy.load(args.weights))} if "sac" in args.controllers else {}
     header = " / ".join(SEA_STATES)
     print(f"paper trials, seeds 0..14; per sea state: Nest tilt (deg) and efficacy, {header}")
-    for suite_name, suite in SUITES.items():
-        sim = Simulator(dataclasses.replace(SimConfig(), sensors=suite))
+    for suite_name in SENSOR_SUITES:
+        sim = simulator(suite_name)
         for controller in args.controllers:
             start = time.perf_counter()
             results = trials.run_trials(controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds, sim=sim,

@@ -7,6 +7,9 @@ import math
 from typing import Any, Callable, NoReturn
 
 MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
+#: The names of `nest_mjx.sensors.suite.SENSOR_SUITES`, for `--sensors` before jax is imported
+#: (tests/test_eval_cli.py checks that the two agree; the scripts check again once it is loaded).
+SENSOR_SUITE_NAMES: tuple[str, ...] = ("as-built", "no-offset", "ideal")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -35,6 +38,11 @@ def seed(text: str) -> int:
 def positive_float(text: str) -> float:
     """A finite number > 0."""
     return _converted(text, float, lambda v: math.isfinite(v) and v > 0.0, "a positive number")
+
+
+def finite_float(text: str) -> float:
+    """Any finite number."""
+    return _converted(text, float, math.isfinite, "a finite number")
 
 
 def positive_int(text: str) -> int:

@@ -1,4 +1,5 @@
-"""eval.py and its bookkeeping: bad input, the paper's table, metrics, CI, seeds and JSON, with a fake simulator."""
+"""eval.py and its bookkeeping: bad input, the paper's table, metrics, CI, seeds, directions, quadrants, sensor
+suites and JSON, with a fake simulator."""
 
 from __future__ import annotations
 
@@ -16,12 +17,14 @@ import pytest
 from scipy import stats
 
 import nest_mjx.evaluation
+from nest_mjx.cli import SENSOR_SUITE_NAMES
+from nest_mjx.evaluation import report
 from nest_mjx.evaluation.metrics import efficacy_pct, summarise, t_quantile
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 ROOT = Path(__file__).resolve().parent.parent
 TRIAL_KEYS = {
-    "trial", "wind_speed", "wind_direction_deg", "controller", "duration_s", "mean_deck_tilt_deg",
+    "trial", "wind_speed", "wind_direction_deg", "quadrant", "controller", "sensors", "duration_s", "mean_deck_tilt_deg",
     "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct", "center_distance_m", "time_s", "landed",
 }
 METRICS = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct")
@@ -36,16 +39,18 @@ def eval_cli() -> types.ModuleType:
 
 
 @pytest.fixture
-def fake_trials(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
-    """A stand-in `nest_mjx.evaluation.trials`: deterministic metrics from the conditions, every call recorded."""
+def fake_trials(monkeypatch: pytest.MonkeyPatch, eval_cli: types.ModuleType) -> types.ModuleType:
+    """A stand-in `nest_mjx.evaluation.trials`: deterministic metrics from the conditions, every call recorded;
+    eval.py's simulator(name) gives a stand-in too (`("simulator", name)`)."""
     fake = types.ModuleType("nest_mjx.evaluation.trials")
     fake.CONTROLLERS = ("locked", "pid", "feedforward")
     fake.calls = []
     fake.nonfinite_index = None
 
-    def run_trials(controller, wind_speed, wind_direction_deg, seeds, warmup_s=20.0, scored_s=60.0):
+    def run_trials(controller, wind_speed, wind_direction_deg, seeds, warmup_s=20.0, scored_s=60.0, sim=None):
         fake.calls.append(dict(controller=controller, wind_speed=np.array(wind_speed), seeds=np.array(seeds),
-                               wind_direction_deg=np.array(wind_direction_deg), warmup_s=warmup_s, scored_s=scored_s))
+                               wind_direction_deg=np.array(wind_direction_deg), warmup_s=warmup_s, scored_s=scored_s,
+                               sim=sim))
         deck = 0.5 + 0.4 * wind_speed + 0.01 * wind_direction_deg + 0.001 * (seeds % 7)
         nest = deck * (0.1 + 0.01 * (seeds % 5))
         below = 100.0 - wind_speed - 0.01 * wind_direction_deg
@@ -56,6 +61,7 @@ def fake_trials(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
         return {"mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest, "below_1deg_pct": below, "nonfinite": nonfinite}
 
     fake.run_trials = run_trials
+    monkeypatch.setattr(eval_cli, "simulator", lambda name: ("simulator", name))
     monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.trials", fake)
     monkeypatch.setattr(nest_mjx.evaluation, "trials", fake, raising=False)
     return fake
@@ -85,6 +91,12 @@ def _bad_inputs(tmp_path: Path) -> list[list[str]]:
         ["--controller", "locked", "--json", str(tmp_path / "a_file" / "out.json")],
         ["--controller", "locked", "--json", str(tmp_path)],
         ["--controller", "locked", "--frobnicate"],
+        ["--controller", "locked", "--trials", "5", "--directions", "90", "10"],
+        ["--controller", "locked", "--trials", "5", "--directions", "0", "400"],
+        ["--controller", "locked", "--trials", "5", "--directions", "0", "nan"],
+        ["--controller", "locked", "--trials", "5", "--directions", "0"],
+        ["--controller", "locked", "--directions", "0", "90"],  # the paper's trials keep their directions
+        ["--controller", "locked", "--sensors", "perfect"],
     ]
 
 
@@ -130,20 +142,22 @@ def test_controller_missing_from_the_simulator_exits_2(
 
 def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -> None:
     doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--trials", "paper", "--duration", "30", "--warmup", "5")
-    assert set(doc) == {"trials", "summary"} and len(doc["trials"]) == 15
+    assert set(doc) == {"run", "trials", "summary"} and len(doc["trials"]) == 15
+    assert doc["run"] == {"controller": "pid", "weights": None, "sensors": "as-built", "trials": "paper",
+                          "directions_deg": None, "seed": 0, "warmup_s": 5.0, "duration_s": 30.0}
     (call,) = fake_trials.calls
-    assert call["warmup_s"] == 5.0 and call["scored_s"] == 30.0
+    assert call["warmup_s"] == 5.0 and call["scored_s"] == 30.0 and call["sim"] == ("simulator", "as-built")
     for row, paper in zip(doc["trials"], paper_trials(), strict=True):
         assert set(row) == TRIAL_KEYS
         assert type(row["trial"]) is int and row["trial"] == paper.trial
         assert (row["wind_speed"], row["wind_direction_deg"]) == (paper.wind_speed, paper.wind_direction_deg)
-        assert row["controller"] == "pid" and row["duration_s"] == 30.0
+        assert row["controller"] == "pid" and row["sensors"] == "as-built" and row["duration_s"] == 30.0
         assert all(type(row[m]) is float for m in METRICS)
         assert row["center_distance_m"] is None and row["time_s"] is None and row["landed"] is None
         expected = (1.0 - row["mean_nest_tilt_deg"] / row["mean_deck_tilt_deg"]) * 100.0
         assert row["efficacy_pct"] == pytest.approx(expected, rel=1e-12)
     summary = doc["summary"]
-    assert set(summary) == {"nonfinite_trials", "sea_states"} and summary["nonfinite_trials"] == 0
+    assert set(summary) == {"nonfinite_trials", "sea_states", "quadrants"} and summary["nonfinite_trials"] == 0
     assert list(summary["sea_states"]) == ["calm", "moderate", "rough"]
     for name, state in summary["sea_states"].items():
         assert set(state) == {"wind_speed", "trials", "nonfinite_trials", *METRICS}
@@ -188,11 +202,12 @@ def test_random_trials_run_in_one_call(eval_cli, fake_trials, capsys) -> None:
     first, second = fake_trials.calls
     assert first["seeds"].size == 3 * 6 and np.unique(first["seeds"]).size == 18
     np.testing.assert_array_equal(first["wind_speed"], np.repeat([2.0, 4.0, 6.0], 6))
-    assert np.all((first["wind_direction_deg"] >= 0) & (first["wind_direction_deg"] <= 90))
+    assert np.all((first["wind_direction_deg"] >= 0) & (first["wind_direction_deg"] < 360))  # the full circle
+    assert np.any(first["wind_direction_deg"] > 180)
     np.testing.assert_array_equal(first["seeds"], second["seeds"])
     np.testing.assert_array_equal(first["wind_direction_deg"], second["wind_direction_deg"])
     out = capsys.readouterr().out
-    assert "±" in out and "wall time:" in out
+    assert "±" in out and "wall time:" in out and "directions 0..360 deg" in out and "by quadrant" in out
     assert not any(line.startswith("Trial ") for line in out.splitlines())  # no per-trial table
 
 
@@ -232,3 +247,94 @@ def test_sea_states_match_the_wave_presets() -> None:
     import waves
 
     assert SEA_STATES == waves.PRESETS
+
+
+# ---------------------------------------------------------------- directions and quadrants
+
+
+def test_directions_choose_the_band(eval_cli, fake_trials, capsys) -> None:
+    for band in (["0", "90"], ["200", "250"], ["-45", "45"]):
+        assert eval_cli.main(["--controller", "locked", "--trials", "50", "--seed", "4", "--directions", *band]) == 0
+    old, mid, wrap = (c["wind_direction_deg"] for c in fake_trials.calls)
+    # 0 90: the draws the evaluation made before --directions existed; others are the same draws, scaled.
+    np.testing.assert_array_equal(old, np.random.default_rng(4).uniform(0.0, 90.0, size=150))
+    assert np.all((200 <= mid) & (mid < 250))
+    assert np.all((wrap >= 315) | (wrap < 45)) and np.all((0 <= wrap) & (wrap < 360))  # recorded modulo 360
+    np.testing.assert_allclose(mid, 200.0 + old * 50.0 / 90.0, atol=1e-9)
+    np.testing.assert_allclose(np.mod(wrap + 45.0, 360.0), old, atol=1e-9)
+    assert "directions -45..45 deg" in capsys.readouterr().out
+
+
+def test_quadrant_binning_with_wrap_around() -> None:
+    cases = {
+        0.0: "following", 44.999: "following", 359.999: "following", 360.0: "following", 315.0: "following",
+        -1.0: "following", -45.0: "following", 720.0: "following", 400.0: "following", -1e-20: "following",
+        45.0: "beam_starboard", 90.0: "beam_starboard", 134.999: "beam_starboard", 405.0: "beam_starboard",
+        450.0: "beam_starboard",
+        135.0: "head", 180.0: "head", 224.999: "head", -180.0: "head",
+        225.0: "beam_port", 270.0: "beam_port", 314.999: "beam_port", -45.0001: "beam_port", -90.0: "beam_port",
+    }
+    masks = report.quadrant_masks(np.array(list(cases)))
+    assert list(masks) == ["following", "beam_starboard", "head", "beam_port"]
+    assert np.all(sum(m.astype(int) for m in masks.values()) == 1)  # every direction in exactly one quadrant
+    got = [next(q for q, m in masks.items() if m[i]) for i in range(len(cases))]
+    assert got == list(cases.values())
+    plan = report.random_plan(1, 0, (-1e-12, 0.0 + 1e-12))
+    assert np.all((plan.wind_direction_deg >= 0) & (plan.wind_direction_deg < 360))
+
+
+def test_quadrant_summary_per_sea_state(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
+    fake_trials.nonfinite_index = 7
+    doc = _run_json(eval_cli, tmp_path, "--controller", "feedforward", "--trials", "40", "--seed", "11")
+    rows, quadrants = doc["trials"], doc["summary"]["quadrants"]
+    assert doc["run"]["directions_deg"] == [0.0, 360.0] and doc["run"]["trials"] == 40
+    assert list(quadrants) == list(SEA_STATES)
+    for name, by_quadrant in quadrants.items():
+        assert list(by_quadrant) == list(report.QUADRANTS)
+        assert sum(q["trials"] for q in by_quadrant.values()) == 40
+        for q, state in by_quadrant.items():
+            assert state["direction_deg"] == list(report.QUADRANTS[q])
+            mine = [r for r in rows if r["wind_speed"] == SEA_STATES[name] and r["quadrant"] == q]
+            lo, hi = report.QUADRANTS[q]
+            assert all((lo <= r["wind_direction_deg"] < hi) if lo < hi else not (hi <= r["wind_direction_deg"] < lo)
+                       for r in mine)
+            assert state["trials"] == len(mine) > 2  # 40 uniform draws: every quadrant holds several
+            assert state["nonfinite_trials"] == sum(r["mean_deck_tilt_deg"] is None for r in mine)
+            for metric in ("mean_nest_tilt_deg", "efficacy_pct"):
+                x = np.array([r[metric] for r in mine if r[metric] is not None])
+                half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
+                assert state[metric]["mean"] == pytest.approx(x.mean(), rel=1e-12)
+                assert state[metric]["ci95_half_width"] == pytest.approx(half, rel=1e-9)
+    assert sum(q["nonfinite_trials"] for q in quadrants["calm"].values()) == 1
+    table = capsys.readouterr().out.split("by quadrant")[1]
+    nest = quadrants["rough"]["head"]["mean_nest_tilt_deg"]
+    head_row = next(line for line in table.splitlines() if line.split()[:2] == ["rough", "head"])
+    assert "135-225" in head_row and f"{nest['mean']:.3f} ± {nest['ci95_half_width']:.3f}" in head_row
+    assert sum(line.split()[:1] == ["calm"] for line in table.splitlines()) == 4  # one row per quadrant
+
+
+def test_empty_quadrants_are_kept_in_json_left_out_of_the_table(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
+    doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "3", "--directions", "100", "120")
+    rough = doc["summary"]["quadrants"]["rough"]
+    assert rough["beam_starboard"]["trials"] == 3 and rough["head"]["trials"] == 0
+    assert rough["head"]["mean_nest_tilt_deg"] == {"mean": None, "ci95_half_width": None}
+    table = capsys.readouterr().out.split("by quadrant")[1]
+    assert "beam stbd" in table and "head" not in table.split("\n", 1)[1]
+
+
+# ---------------------------------------------------------------- sensor suites
+
+
+def test_sensors_pick_the_named_suite(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
+    doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--sensors", "ideal")
+    (call,) = fake_trials.calls
+    assert call["sim"] == ("simulator", "ideal")
+    assert doc["run"]["sensors"] == "ideal" and all(r["sensors"] == "ideal" for r in doc["trials"])
+    assert capsys.readouterr().out.startswith("controller pid, sensors ideal:")
+
+
+def test_sensor_suite_names_are_the_suites(eval_cli) -> None:
+    from nest_mjx.sensors.suite import SENSOR_SUITES
+
+    assert SENSOR_SUITE_NAMES == tuple(SENSOR_SUITES)
+    assert eval_cli.simulator("no-offset").config.sensors == SENSOR_SUITES["no-offset"]

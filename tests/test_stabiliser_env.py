@@ -15,11 +15,18 @@ BATCH = 3
 
 
 @pytest.fixture(scope="module")
-def rollout():
-    """Two episodes and a bit of three envs, with a non-finite state injected into env 1."""
+def env_reset():
+    """The batched training env and its compiled reset (BATCH envs)."""
     env = make_training_env("rough", EPISODE)
+    return env, jax.jit(env.reset)
+
+
+@pytest.fixture(scope="module")
+def rollout(env_reset):
+    """Two episodes and a bit of three envs, with a non-finite state injected into env 1."""
+    env, reset = env_reset
     step = jax.jit(env.step)
-    state = jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(0), BATCH))
+    state = reset(jax.random.split(jax.random.PRNGKey(0), BATCH))
     trace = [state]
     for i in range(2 * EPISODE + 1):
         if i == 2:
@@ -48,6 +55,14 @@ def test_time_limit_truncates_and_restarts_on_a_fresh_sea(rollout) -> None:
     assert np.all((5.5 <= after) & (after <= 6.5))  # drawn from the rough band
     assert not np.allclose(end.info["last_obs"][0], end.obs[0])  # true final obs kept apart
     assert float(rollout[EPISODE + 1].done[0]) == 0.0  # the new episode runs on
+
+
+def test_resets_draw_seas_from_every_direction(env_reset) -> None:
+    _, reset = env_reset  # compiled already for the rollout: eight more resets cost no compile
+    keys = jax.random.split(jax.random.PRNGKey(1), 8 * BATCH).reshape(8, BATCH, -1)
+    deg = np.degrees(np.concatenate([np.asarray(reset(k).pipeline_state.sea.wind_direction) for k in keys]))
+    assert np.all((0.0 <= deg) & (deg < 360.0))
+    assert all(np.any((lo <= deg) & (deg < lo + 90.0)) for lo in (0.0, 90.0, 180.0, 270.0))  # not just 0..90
 
 
 def test_nonfinite_state_ends_that_env_only(rollout) -> None:

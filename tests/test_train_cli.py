@@ -32,7 +32,7 @@ def _run(script: str, *args: str) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize(
     "args",
     [["--sea", "stormy"], ["--envs", "0"], ["--steps", "-5"], ["--seed", "x"], ["--resume", "/nonexistent/run"],
-     ["--envs", "256"], ["--max-minutes", "0"]],
+     ["--envs", "256"], ["--max-minutes", "0"], ["--sensors", "perfect"]],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     proc = _run("train.py", *args)
@@ -66,6 +66,13 @@ def test_run_folder_holds_weights_metrics_config_log(run_folder: Path) -> None:
 def test_a_finished_run_is_not_overwritten(run_folder: Path) -> None:
     proc = _run("train.py", "--envs", "2", "--steps", "200", "--out", str(run_folder))
     assert proc.returncode == 2 and "--resume" in proc.stderr
+
+
+def test_the_sensor_suite_is_recorded_and_kept_on_resume(run_folder: Path) -> None:
+    assert json.loads((run_folder / "config.json").read_text())["sensors"] == "as-built"
+    assert "sensors as-built" in (run_folder / "log.txt").read_text()
+    proc = _run("train.py", "--resume", str(run_folder), "--sensors", "ideal")  # refused before anything runs
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "'as-built'" in proc.stderr
 
 
 def test_eval_runs_the_exported_policy(run_folder: Path, tmp_path: Path) -> None:

@@ -105,10 +105,10 @@ def sample_sea_states(
     key: jax.Array,
     batch: int,
     wind_range: tuple[float, float] = BANDS["mixed"],
-    direction_range_deg: tuple[float, float] = (0.0, 90.0),
+    direction_range_deg: tuple[float, float] = (0.0, 360.0),
     fetch_range_m: tuple[float, float] = (FETCH_M, FETCH_M),
 ) -> SeaState:
-    """Uniformly random sea states over ranges (domain randomisation); jit-safe.
+    """Uniformly random sea states over ranges (domain randomisation; directions over the full circle by default); jit-safe.
 
     Wave age follows the wind and a fetch drawn log-uniformly from `fetch_range_m`.
     """

@@ -3,8 +3,15 @@
 `NestStabiliserEnv` is a single-env `brax.envs.base.Env` (not a `PipelineEnv`: one
 control step is a whole simulator step with its own substeps, waves and low-level
 layers), so Brax's `VmapWrapper` and `EpisodeWrapper` apply as usual. Every reset draws
-its own sea state (wind speed from the preset's band, direction 0..90 deg, random
-phases) and puts the hull on the local wave surface.
+its own sea state (wind speed from the preset's band, direction uniform over the full
+circle, `DIRECTIONS_DEG`, random phases) and puts the hull on the local wave surface.
+
+Why the full circle: the hull and the Nest (legs at 0/120/240 deg) are mirror symmetric
+port/starboard, but not fore/aft, so following and head seas differ; and the mirror
+symmetry would let a smaller band (0..180 deg) suffice only for a policy that is itself
+mirror-equivariant (roll and roll-rate observations and command flipped together), which
+an MLP trained on one side's seas is not. A sea costs the same to simulate from any
+direction, so the full circle costs nothing over the half.
 
 Observation (10): the paper's, from the simulated IMUs and leg encoders (see
 `stabilisers.StabiliserObs`). Action (2): roll- and pitch-rate commands in [-1, 1],
@@ -36,6 +43,7 @@ from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
 ONE_DEG = float(jnp.deg2rad(1.0))
+DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # training seas' direction band, deg (waves.sea_state convention)
 
 
 class NestStabiliserEnv(Env):
@@ -62,7 +70,7 @@ class NestStabiliserEnv(Env):
     def reset(self, rng: jax.Array) -> State:
         """A fresh sea state from the band, the hull settled on its surface."""
         k_sea, k_sim, k_next = jax.random.split(rng, 3)
-        sea = sample_sea_states(k_sea, 1, BANDS[self.sea])
+        sea = sample_sea_states(k_sea, 1, BANDS[self.sea], DIRECTIONS_DEG)
         spectrum = make_spectrum(self.sim.config.grid, sea)
         one = jax.tree.map(lambda x: x[0], (spectrum, sea))
         sim_state = self.sim.settle_on_surface(self.sim.reset_one(k_sim, *one))

@@ -1,7 +1,14 @@
 """Evaluation bookkeeping around `run_trials`: which trials to run, per-trial records, sea-state summaries, tables, JSON.
 
-Pure numpy. A trial whose physics went non-finite keeps its row (its metrics become nan
-here, null in JSON, `n/f` in tables) and is left out of every mean; the summary counts them.
+Pure numpy. Random trials draw their directions over the full circle by default
+(`DIRECTION_RANGE_DEG`), and the summary bins them by quadrant (`QUADRANTS`): a direction
+is where the waves travel toward, counter-clockwise from the bow (+x; 90 deg = toward
+port), as in `waves.sea_state`; following seas [315, 45) deg, waves on the starboard beam
+(from starboard, toward port) [45, 135), head seas [135, 225), waves on the port beam
+[225, 315); each bin holds its lower edge, and directions are taken modulo 360.
+
+A trial whose physics went non-finite keeps its row (its metrics become nan here, null in
+JSON, `n/f` in tables) and is left out of every mean; the summary counts them.
 Ours and the paper's values sit side by side as `ours (paper)`; the UAV columns (center
 distance, time) are `—` for ours until the lander exists.
 """
@@ -29,7 +36,17 @@ _COLUMNS: dict[str, tuple[str, str, int]] = {
     "center_distance_m": ("center_distance_m", "Center dist (m)", 3),
     "time_s": ("time_s", "Time (s)", 2),
 }
-DIRECTION_RANGE_DEG: tuple[float, float] = (0.0, 90.0)
+DIRECTION_RANGE_DEG: tuple[float, float] = (0.0, 360.0)  # random trials: the full circle
+#: Quadrant -> (from, to) deg, half open [from, to), modulo 360; "following" wraps through 0.
+QUADRANTS: dict[str, tuple[float, float]] = {
+    "following": (315.0, 45.0),
+    "beam_starboard": (45.0, 135.0),
+    "head": (135.0, 225.0),
+    "beam_port": (225.0, 315.0),
+}
+_QUADRANT_LABELS: dict[str, str] = {
+    "following": "following", "beam_starboard": "beam stbd", "head": "head", "beam_port": "beam port",
+}
 
 
 @dataclass(frozen=True)
@@ -56,18 +73,40 @@ def paper_plan(base_seed: int) -> TrialPlan:
     )
 
 
-def random_plan(per_sea_state: int, base_seed: int) -> TrialPlan:
-    """`per_sea_state` trials at each of calm/moderate/rough, directions uniform in [0, 90] deg, distinct seeds.
+def random_plan(
+    per_sea_state: int, base_seed: int, directions_deg: tuple[float, float] = DIRECTION_RANGE_DEG
+) -> TrialPlan:
+    """`per_sea_state` trials at each of calm/moderate/rough, directions uniform in `directions_deg`, distinct seeds.
 
-    Directions come from `numpy.random.default_rng(base_seed)`, so every controller sees the same seas.
+    Directions come from `numpy.random.default_rng(base_seed)`, so every controller sees the same
+    seas (and a band (lo, hi) reuses the same draws scaled), recorded modulo 360 in [0, 360).
     """
+    lo, hi = directions_deg
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi <= lo + 360.0):
+        raise ValueError(f"directions_deg must be finite with low < high <= low + 360, got {directions_deg}")
     count = per_sea_state * len(SEA_STATES)
+    drawn = np.random.default_rng(base_seed).uniform(lo, hi, size=count)
     return TrialPlan(
         trial=np.arange(1, count + 1),
         wind_speed=np.repeat(np.array(list(SEA_STATES.values())), per_sea_state),
-        wind_direction_deg=np.random.default_rng(base_seed).uniform(*DIRECTION_RANGE_DEG, size=count),
+        wind_direction_deg=_wrap_deg(drawn),
         seeds=base_seed + np.arange(count),
     )
+
+
+def _wrap_deg(direction_deg: np.ndarray) -> np.ndarray:
+    """Directions modulo 360 in [0, 360) (np.mod can round a tiny negative angle up to 360.0 itself)."""
+    wrapped = np.mod(np.asarray(direction_deg, dtype=np.float64), 360.0)
+    return np.where(wrapped >= 360.0, 0.0, wrapped)
+
+
+def quadrant_masks(direction_deg: np.ndarray) -> dict[str, np.ndarray]:
+    """Boolean mask per quadrant of `QUADRANTS`; every finite direction falls in exactly one."""
+    d = _wrap_deg(direction_deg)
+    return {
+        name: (d >= lo) & (d < hi) if lo < hi else (d >= lo) | (d < hi)
+        for name, (lo, hi) in QUADRANTS.items()
+    }
 
 
 def trial_metrics(results: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -85,15 +124,21 @@ def trial_metrics(results: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarr
 
 
 def trial_records(
-    plan: TrialPlan, metrics: Mapping[str, np.ndarray], controller: str, duration_s: float
+    plan: TrialPlan, metrics: Mapping[str, np.ndarray], controller: str, duration_s: float, sensors: str = "as-built"
 ) -> list[dict[str, object]]:
-    """One JSON-ready dict per trial (`duration_s` = the scored window; UAV fields None until the lander exists)."""
+    """One JSON-ready dict per trial (`duration_s` = the scored window, `sensors` the suite's name;
+    UAV fields None until the lander exists)."""
+    quadrant = np.full(len(plan), "", dtype=object)
+    for name, mask in quadrant_masks(plan.wind_direction_deg).items():
+        quadrant[mask] = name
     return [
         {
             "trial": int(plan.trial[i]),
             "wind_speed": float(plan.wind_speed[i]),
             "wind_direction_deg": float(plan.wind_direction_deg[i]),
+            "quadrant": quadrant[i],
             "controller": controller,
+            "sensors": sensors,
             "duration_s": float(duration_s),
             **{name: float(metrics[name][i]) for name in METRICS},
             **{name: None for name in UAV_METRICS},
@@ -103,18 +148,32 @@ def trial_records(
     ]
 
 
-def sea_state_summary(plan: TrialPlan, metrics: Mapping[str, np.ndarray], nonfinite: np.ndarray) -> dict[str, object]:
-    """Per sea state: trial counts and each metric's mean and 95 % CI half width over its finite trials."""
-    masks = sea_state_masks(plan.wind_speed, SEA_STATES)
+def _group_summary(metrics: Mapping[str, np.ndarray], nonfinite: np.ndarray, masks: Mapping[str, np.ndarray]) -> dict:
+    """Per mask: trial counts and each metric's mean and 95 % CI half width over its finite trials."""
     stats = summarise_by_sea_state(metrics, {name: m & ~nonfinite for name, m in masks.items()})
     return {
+        name: {
+            "trials": int(mask.sum()),
+            "nonfinite_trials": int((mask & nonfinite).sum()),
+            **{m: {"mean": mean, "ci95_half_width": hw} for m, (mean, hw) in stats[name].items()},
+        }
+        for name, mask in masks.items()
+    }
+
+
+def sea_state_summary(plan: TrialPlan, metrics: Mapping[str, np.ndarray], nonfinite: np.ndarray) -> dict[str, object]:
+    """Per sea state, and per sea state and quadrant (`QUADRANTS`, empty ones included): trial counts
+    and each metric's mean and 95 % CI half width over its finite trials."""
+    masks = sea_state_masks(plan.wind_speed, SEA_STATES)
+    quadrants = quadrant_masks(plan.wind_direction_deg)
+    by_state = _group_summary(metrics, nonfinite, masks)
+    return {
         "nonfinite_trials": int(nonfinite.sum()),
-        "sea_states": {
+        "sea_states": {name: {"wind_speed": SEA_STATES[name], **s} for name, s in by_state.items()},
+        "quadrants": {
             name: {
-                "wind_speed": SEA_STATES[name],
-                "trials": int(mask.sum()),
-                "nonfinite_trials": int((mask & nonfinite).sum()),
-                **{m: {"mean": mean, "ci95_half_width": hw} for m, (mean, hw) in stats[name].items()},
+                q: {"direction_deg": list(QUADRANTS[q]), **s}
+                for q, s in _group_summary(metrics, nonfinite, {q: mask & quadrants[q] for q in QUADRANTS}).items()
             }
             for name, mask in masks.items()
         },
@@ -180,6 +239,33 @@ def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str
     return _render(header, rows)
 
 
+#: The quadrant table's columns: (metric, header, decimals).
+_QUADRANT_COLUMNS: tuple[tuple[str, str, int], ...] = (
+    ("mean_deck_tilt_deg", "Platform tilt (deg)", 3),
+    ("mean_nest_tilt_deg", "Nest tilt (deg)", 3),
+    ("efficacy_pct", "Efficacy (%)", 2),
+)
+
+
+def format_quadrant_table(summary: Mapping[str, object]) -> str:
+    """Per sea state and quadrant with trials: `mean ± CI half width` of the tilts and efficacy (no paper values:
+    the paper's trials are all following to beam seas from starboard)."""
+    header = ["Sea state", "Quadrant", "Dir (deg)", "Trials", *(h for _, h, _ in _QUADRANT_COLUMNS)]
+    rows = []
+    for name, quadrants in summary["quadrants"].items():
+        for q, s in quadrants.items():
+            if not s["trials"]:
+                continue
+            trials = f"{s['trials']}" + (f" ({s['nonfinite_trials']} n/f)" if s["nonfinite_trials"] else "")
+            lo, hi = s["direction_deg"]
+            cells = []
+            for col, _, dec in _QUADRANT_COLUMNS:
+                hw = s[col]["ci95_half_width"]
+                cells.append(_number(s[col]["mean"], dec) + (f" ± {hw:.{dec}f}" if math.isfinite(hw) else ""))
+            rows.append([name, _QUADRANT_LABELS[q], f"{lo:g}-{hi:g}", trials, *cells])
+    return _render(header, rows)
+
+
 def _jsonable(value: object) -> object:
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -190,6 +276,10 @@ def _jsonable(value: object) -> object:
     return value
 
 
-def to_json(records: Sequence[Mapping[str, object]], summary: Mapping[str, object]) -> str:
-    """`{"trials": [...], "summary": {...}}` as strict JSON (nan and inf become null)."""
-    return json.dumps(_jsonable({"trials": list(records), "summary": summary}), indent=2, allow_nan=False)
+def to_json(
+    records: Sequence[Mapping[str, object]], summary: Mapping[str, object], run: Mapping[str, object] | None = None
+) -> str:
+    """`{"run": {...}, "trials": [...], "summary": {...}}` as strict JSON (nan and inf become null);
+    `run`, the evaluation's settings (controller, sensor suite, ...), only where given."""
+    doc = ({"run": dict(run)} if run is not None else {}) | {"trials": list(records), "summary": summary}
+    return json.dumps(_jsonable(doc), indent=2, allow_nan=False)
