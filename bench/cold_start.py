@@ -11,8 +11,8 @@ the whole window, averaged over seas and both IMUs. The grid brackets the winner
 every constant; the script says so, or names the edge it sits on.
 
 Part 2 (the warm-up): with the chosen schedule, each controller's mean Nest tilt in
-consecutive windows since power-on, against its mean over the last third of the run;
-the warm-up is the first window start after which every window is within 10 % of it.
+consecutive 10-s windows since power-on, against its mean over the last third of the
+run; the warm-up is the first window start whose next 20 s are within 10 % of it.
 """
 
 from __future__ import annotations
@@ -145,11 +145,13 @@ def nest_tilt_windows(sim: Simulator, sea, controller: str, steps: int) -> np.nd
 
 
 def warmup_from(windows: np.ndarray, tolerance: float = 0.10) -> float:
-    """The first window start (s) after which every window is within `tolerance` of the last third's mean."""
+    """The first window start (s) whose next 20 s average within `tolerance` above the steady level (the last third's mean).
+
+    Two windows, not one: a single 10-s window of a few dozen seas still varies by ~10 % with the wave groups.
+    """
     steady = windows[-max(1, len(windows) // 3):].mean()
-    ok = np.abs(windows / steady - 1.0) <= tolerance
-    first = next(i for i in range(len(ok)) if ok[i:].all())
-    return first * WINDOW_S
+    pairs = (windows[:-1] + windows[1:]) / 2
+    return float(np.argmax(pairs <= (1.0 + tolerance) * steady)) * WINDOW_S
 
 
 def main() -> None:

@@ -1,42 +1,58 @@
 #!/usr/bin/env bash
-# A GPU session's work as named stages (benchmarks, a time-boxed training run, the trained
-# policy's trials), all logged to OUT/session.log. A device call lasts at most 600 s, so
-# the default set (~1000 s with 4 training minutes) is split over two calls in practice;
-# when machines are scarce, `3 train eval sweepsmall eval1000` (~520 s) fits in one.
+# A GPU session's work as named stages, logged to OUT/session.log; every file they write is
+# packed into OUT/results.tgz (the device tool returns at most 8 files).
+# A device call lasts at most 600 s: `coldstart tune train` (~8 min with 3 training
+# minutes) is one call, `paper trials1000 ideal` the next.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweep sweepsmall train eval eval1000 baselines1000   (default: sim fft train eval eval1000 baselines1000)
-# The device tool returns at most 8 files: the default stages write 8 (4 of them in OUT/mixed).
+#   stages: sim fft sweepsmall coldstart tune train paper trials1000 ideal
 set -u
-out=$1
+root=$1
+out=$root/work  # packed into $root/results.tgz at the end, then removed
 minutes=$2
 shift 2
-stages=${*:-sim fft train eval eval1000 baselines1000}
+stages=${*:-coldstart tune train}
 mkdir -p "$out"
 log="$out/session.log"
 policy="$out/mixed/policy.npz"
+[ -f "$policy" ] || policy=weights/stabiliser.npz
+controllers="locked pid feedforward pid_ff sac"
 step() {  # step SECONDS NAME CMD... : run one stage under a time limit, logged
     local limit=$1 name=$2; shift 2
     echo "=== $name ($(date +%T), limit ${limit} s)" | tee -a "$log"
     timeout "$limit" "$@" 2>&1 | grep -v "^Failed to import \(mujoco_\)\?warp:" | tee -a "$log"
     echo "=== $name exit ${PIPESTATUS[0]}" | tee -a "$log"
 }
+weights() { [ "$1" = sac ] && echo "--weights $policy"; }
 nvidia-smi -L | tee -a "$log"
+git log -1 --format='commit %H' 2>/dev/null | tee -a "$log"
 python3 -c "import jax; print(jax.__version__, jax.devices())" 2>&1 | tee -a "$log"
 for stage in $stages; do
     case $stage in
         sim) step 110 sim_bench python3 bench/sim_bench.py --batches 1 4096 16384 --steps 25 --json "$out/sim_bench.json" ;;
         fft) step 60 fft_fused python3 bench/fft_fused_bench.py --no-sweep --batches 4096 --steps 50 --json "$out/fft_fused.json" ;;
-        sweep) step 300 fft_sweep python3 bench/fft_fused_bench.py --json "$out/fft_sweep.json" ;;
         sweepsmall) step 170 fft_sweep_small python3 bench/fft_fused_bench.py --sweep small --batches 4096 16384 --json "$out/fft_sweep.json" ;;
+        coldstart) step 100 cold_start python3 bench/cold_start.py --seas 96 --controllers pid feedforward --json "$out/cold_start.json" ;;
+        tune)
+            step 240 tune_baselines python3 bench/tune_baselines.py --grid full --write
+            cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
+            cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
-            step "$(awk "BEGIN {print int(60 * $minutes + 40)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
-            rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt" ;;  # too big to fetch; session.log holds the log
-        eval) step 90 eval_sac python3 eval.py --controller sac --weights "$policy" --trials paper ;;  # table in session.log
-        eval1000) step 150 eval_sac_1000 python3 eval.py --controller sac --weights "$policy" --trials 1000 --json "$out/eval_sac_1000.json" ;;
-        baselines1000)
-            for c in pid feedforward; do
-                step 150 "${c}_1000" python3 eval.py --controller "$c" --trials 1000  # tables in session.log
+            step "$(awk "BEGIN {print int(60 * $minutes + 60)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
+            rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt"
+            policy="$out/mixed/policy.npz" ;;
+        paper)
+            for c in $controllers; do
+                step 90 "paper_$c" python3 eval.py --controller "$c" $(weights "$c") --trials paper --json "$out/paper_$c.json"
+            done ;;
+        trials1000)
+            for c in $controllers; do
+                step 120 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --json "$out/trials1000_$c.json"
+            done ;;
+        ideal)
+            for c in pid feedforward pid_ff sac; do
+                step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --json "$out/ideal1000_$c.json"
             done ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;
     esac
 done
+tar czf "$root/results.tgz" -C "$out" . && cp "$log" "$root/session.log" && rm -rf "$out"
