@@ -10,15 +10,20 @@ or in `--directions LO HI` deg) in one parallel call and prints per-sea-state me
 95 % confidence intervals, then the same per sea state and quadrant (direction = where the
 waves travel, counter-clockwise from the bow; `nest_mjx.evaluation.report.QUADRANTS`).
 `--sensors` picks the simulator's sensor suite (`nest_mjx.sensors.suite.SENSOR_SUITES`,
-default as-built). Bad input exits with status 2 and one `eval.py: ...` line on stderr,
+default as-built). `--json FILE` writes every trial, the summary and what produced them: the
+controller, the weights' path and SHA-256 (sac), sensor suite, trials, directions, seed, warm-up,
+duration, and the git commit (null outside a git work tree) and whether tracked files differed
+from it. Bad input exits with status 2 and one `eval.py: ...` line on stderr,
 before anything slow is imported.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
 import os
+import subprocess
 import sys
 import time
 
@@ -27,7 +32,8 @@ from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_flo
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
-DEFAULT_WEIGHTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "weights", "stabiliser.npz")
+ROOT = os.path.dirname(os.path.abspath(__file__))
+DEFAULT_WEIGHTS = os.path.join(ROOT, "weights", "stabiliser.npz")
 MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan
 
 
@@ -107,6 +113,29 @@ def _load_policy(parser: OneLineParser, path: str):
     return policy
 
 
+def sha256_of(path: str) -> str:
+    """The file's SHA-256, hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def git_commit(folder: str = ROOT) -> tuple[str | None, bool | None]:
+    """(the commit checked out in folder's git work tree, whether tracked files differ from it), or (None, None)
+    where there is no git or no repository."""
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", folder, *args], capture_output=True, text=True, timeout=20,
+                              check=True).stdout.strip()
+
+    try:
+        return git("rev-parse", "--verify", "HEAD"), bool(git("status", "--porcelain", "--untracked-files=no"))
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+
+
 def policy_stabiliser(policy):
     """The policy as a stabiliser of the simulator: the only place agents meets nest_mjx here."""
     from agents.jax_policy import apply_policy, policy_params
@@ -132,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     plan = (report.paper_plan(args.seed) if args.trials == "paper"
             else report.random_plan(args.trials, args.seed, directions))
     policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
+    weights_sha256 = sha256_of(args.weights) if policy is not None else None
+    commit, dirty = git_commit() if args.json else (None, None)  # the code as it is when the run starts
 
     start = time.perf_counter()
     from nest_mjx.evaluation import trials  # slow (jax, MuJoCo): only after the input is known to be good
@@ -167,9 +198,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             run = {"controller": args.controller, "weights": args.weights if policy is not None else None,
+                   "weights_sha256": weights_sha256,
                    "sensors": args.sensors,
                    "trials": args.trials, "directions_deg": None if args.trials == "paper" else list(directions),
-                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": args.duration}
+                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": args.duration,
+                   "commit": commit, "commit_dirty": dirty}
             f.write(report.to_json(records, summary, run) + "\n")
         print(f"wrote {args.json}")
     return 0

@@ -3,9 +3,10 @@
 Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics.csv,
 log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
 logged; `--resume DIR` continues it exactly, row for row and bit for bit), policy.npz (the
-exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time)
-when matplotlib is installed. It sizes itself to the machine: thousands of envs on a GPU,
-a small batch that finishes in minutes on a CPU.
+exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time;
+matplotlib is a main dependency; a run that cannot import it says it skipped the figure, and
+why). It sizes itself to the machine: thousands of envs on a GPU, a small batch that finishes
+in minutes on a CPU.
 Bad input exits with status 2 and one `train.py: ...` line. (The lander joins later.)
 """
 
@@ -143,14 +144,15 @@ def _write_rows(f, rows: list[dict]) -> None:
     writer.writerows(rows)
 
 
-def _plot(rows: list[dict], folder: str) -> None:
+def _plot(rows: list[dict], folder: str) -> str | None:
+    """Write learning_curve.png; or, where matplotlib cannot be imported, write nothing and return why."""
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-    except ImportError:
-        return
+    except ImportError as err:
+        return f"learning_curve.png skipped: matplotlib cannot be imported ({err}); pip install matplotlib"
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot([r["wall_s"] for r in rows], [r["efficacy_pct"] for r in rows])
     ax.set_xlabel("wall time (s)")
@@ -158,6 +160,7 @@ def _plot(rows: list[dict], folder: str) -> None:
     ax.set_title("SAC deck stabiliser")
     fig.savefig(os.path.join(folder, "learning_curve.png"), dpi=100)
     plt.close(fig)
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -286,7 +289,9 @@ def main(argv: list[str] | None = None) -> int:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, previous_handler)
     save()
-    _plot(rows, folder)
+    skipped = _plot(rows, folder)
+    if skipped:
+        say(skipped)
     say(f"done in {time.perf_counter() - start:.0f} s (compile included); policy at {os.path.join(folder, 'policy.npz')}")
     log.close()
     return 0

@@ -10,10 +10,15 @@ those listed before it (tests/test_import_graph.py checks this):
   sim/          the simulated plant: the batched Simulator and its low-level layers
                 (heave loop, setpoint integrator, position hold), which run under it
   control/      the stabilisers (locked, PID, feedforward, a learned policy), above it
-  envs/         Brax environments, one per file
+  envs/         Brax environments, one per file; `import nest_mjx` registers them with Brax
+                (lazily, importing no jax: nest_mjx/envs/__init__.py says how)
   evaluation/   trials, metrics, the paper's table and reports
   uav/          the quadrotor (coming: the UAV issue)
 
 Outside: `waves` (the ocean) is imported here and never imports nest_mjx; `agents`
 never imports nest_mjx; only train.py, eval.py and bench/ join the three.
 """
+
+from nest_mjx.envs import register_on_brax_import as _register_on_brax_import
+
+_register_on_brax_import()  # brax.envs.get_environment("nest_stabiliser") after `import nest_mjx`; imports no jax

@@ -143,8 +143,11 @@ def test_controller_missing_from_the_simulator_exits_2(
 def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -> None:
     doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--trials", "paper", "--duration", "30", "--warmup", "5")
     assert set(doc) == {"run", "trials", "summary"} and len(doc["trials"]) == 15
-    assert doc["run"] == {"controller": "pid", "weights": None, "sensors": "as-built", "trials": "paper",
-                          "directions_deg": None, "seed": 0, "warmup_s": 5.0, "duration_s": 30.0}
+    run = dict(doc["run"])
+    commit, dirty = run.pop("commit"), run.pop("commit_dirty")
+    assert run == {"controller": "pid", "weights": None, "weights_sha256": None, "sensors": "as-built",
+                   "trials": "paper", "directions_deg": None, "seed": 0, "warmup_s": 5.0, "duration_s": 30.0}
+    assert commit == eval_cli.git_commit()[0] and dirty in (True, False, None)  # dirty: the tree may change meanwhile
     (call,) = fake_trials.calls
     assert call["warmup_s"] == 5.0 and call["scored_s"] == 30.0 and call["sim"] == ("simulator", "as-built")
     for row, paper in zip(doc["trials"], paper_trials(), strict=True):
@@ -163,6 +166,44 @@ def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -
         assert set(state) == {"wind_speed", "trials", "nonfinite_trials", *METRICS}
         assert state["wind_speed"] == SEA_STATES[name] and state["trials"] == 5 and state["nonfinite_trials"] == 0
         assert all(set(state[m]) == {"mean", "ci95_half_width"} for m in METRICS)
+
+
+def test_json_records_what_produced_it(eval_cli, fake_trials, tmp_path: Path, monkeypatch) -> None:
+    """Seed, warm-up, duration, sensor suite, the weights' path and SHA-256, and the commit."""
+    import hashlib
+    import shutil
+
+    weights = tmp_path / "policy.npz"
+    shutil.copy(eval_cli.DEFAULT_WEIGHTS, weights)
+    fake_trials.CONTROLLERS = (*fake_trials.CONTROLLERS, "sac")
+    run_trials = fake_trials.run_trials
+    monkeypatch.setattr(fake_trials, "run_trials", lambda *a, stabiliser, **k: run_trials(*a, **k))
+    monkeypatch.setattr(eval_cli, "policy_stabiliser", lambda policy: ("act", "params", ()))
+    monkeypatch.setattr(eval_cli, "git_commit", lambda: ("0123abc", True))
+    doc = _run_json(eval_cli, tmp_path, "--controller", "sac", "--weights", str(weights), "--trials", "2",
+                    "--seed", "9", "--warmup", "3", "--duration", "7", "--sensors", "no-offset")
+    assert doc["run"] == {
+        "controller": "sac", "weights": str(weights), "weights_sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+        "sensors": "no-offset", "trials": 2, "directions_deg": [0.0, 360.0], "seed": 9, "warmup_s": 3.0,
+        "duration_s": 7.0, "commit": "0123abc", "commit_dirty": True,
+    }
+
+
+def test_git_commit_is_null_outside_a_work_tree(eval_cli, tmp_path: Path) -> None:
+    assert eval_cli.git_commit(str(tmp_path)) == (None, None)
+    commit, dirty = eval_cli.git_commit()
+    if commit is not None:  # this checkout is a git work tree
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+        assert commit == head.strip() and isinstance(dirty, bool)
+
+
+def test_tables_say_what_the_spread_is(eval_cli, fake_trials, capsys) -> None:
+    assert eval_cli.main(["--controller", "locked", "--trials", "3"]) == 0
+    out = capsys.readouterr().out
+    summary, quadrants = out.split("by quadrant")
+    for table in (summary, quadrants):
+        assert "± = half-width of the 95 % confidence interval of the mean" in table
+    assert "(x) = the paper's mean of its 5 trials" in summary
 
 
 def test_summary_ci_is_student_t(eval_cli, fake_trials, tmp_path: Path) -> None:

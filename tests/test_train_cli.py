@@ -63,6 +63,18 @@ def test_run_folder_holds_weights_metrics_config_log(run_folder: Path) -> None:
     assert "efficacy" in (run_folder / "log.txt").read_text()
 
 
+def test_the_learning_curve_is_drawn_or_its_absence_said(run_folder: Path, tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    assert (run_folder / "learning_curve.png").stat().st_size > 0  # matplotlib: a main dependency
+    monkeypatch.syspath_prepend(str(ROOT))
+    import train
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # as if not installed
+    said = train._plot([{"wall_s": 1.0, "efficacy_pct": 50.0}], str(tmp_path))
+    assert said.startswith("learning_curve.png skipped: matplotlib cannot be imported")
+    assert not (tmp_path / "learning_curve.png").exists()
+
+
 def test_a_finished_run_is_not_overwritten(run_folder: Path) -> None:
     proc = _run("train.py", "--envs", "2", "--steps", "200", "--out", str(run_folder))
     assert proc.returncode == 2 and "--resume" in proc.stderr

@@ -228,8 +228,13 @@ def format_trial_table(records: Sequence[Mapping[str, object]], paper: Sequence[
     return _render(header, rows)
 
 
+#: The line under every table with a `±`: what the spread is.
+CI_FOOTNOTE = "± = half-width of the 95 % confidence interval of the mean (Student t over the finite trials)"
+
+
 def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str, Mapping[str, float]]) -> str:
-    """Per sea state `mean ± CI half width (paper's mean)` for every column; `—` for the UAV columns."""
+    """Per sea state `mean ± CI half width (paper's mean)` for every column; `—` for the UAV columns;
+    a footnote line says what `±` and `(...)` are."""
     header = ["Sea state", "Wind (m/s)", "Trials", *(h for _, h, _ in _COLUMNS.values())]
     rows = []
     for name, s in summary["sea_states"].items():
@@ -240,7 +245,7 @@ def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str
             for col, (_, _, dec) in _COLUMNS.items()
         ]
         rows.append([name, f"{s['wind_speed']:.1f}", trials, *cells])
-    return _render(header, rows)
+    return _render(header, rows) + f"\n{CI_FOOTNOTE}; (x) = the paper's mean of its 5 trials"
 
 
 #: The quadrant table's columns: (metric, header, decimals).
@@ -253,7 +258,7 @@ _QUADRANT_COLUMNS: tuple[tuple[str, str, int], ...] = (
 
 def format_quadrant_table(summary: Mapping[str, object]) -> str:
     """Per sea state and quadrant with trials: `mean ± CI half width` of the tilts and efficacy (no paper values:
-    the paper's trials are all following to beam seas from starboard)."""
+    the paper's trials are all following to beam seas from starboard); a footnote line says what `±` is."""
     header = ["Sea state", "Quadrant", "Dir (deg)", "Trials", *(h for _, h, _ in _QUADRANT_COLUMNS)]
     rows = []
     for name, quadrants in summary["quadrants"].items():
@@ -267,7 +272,7 @@ def format_quadrant_table(summary: Mapping[str, object]) -> str:
                 hw = s[col]["ci95_half_width"]
                 cells.append(_number(s[col]["mean"], dec) + (f" ± {hw:.{dec}f}" if math.isfinite(hw) else ""))
             rows.append([name, _QUADRANT_LABELS[q], f"{lo:g}-{hi:g}", trials, *cells])
-    return _render(header, rows)
+    return _render(header, rows) + f"\n{CI_FOOTNOTE}"
 
 
 def _jsonable(value: object) -> object:
