@@ -1,6 +1,6 @@
 """Evaluate a Nest stabiliser on the paper's 15 trials or on N random trials per sea state.
 
-    python eval.py --controller locked|pid|feedforward|sac --trials paper|N [--json FILE] [--weights PATH]
+    python eval.py --controller locked|pid|feedforward|pid_ff|sac --trials paper|N [--json FILE] [--weights PATH]
                    [--seed S] [--warmup S] [--duration S] [--directions LO HI] [--sensors as-built|no-offset|ideal]
 
 `--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
@@ -31,7 +31,7 @@ from nest_mjx.evaluation import report
 from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, seed
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
-CONTROLLERS = ("locked", "pid", "feedforward", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
+CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
 ROOT = os.path.dirname(os.path.abspath(__file__))
 DEFAULT_WEIGHTS = os.path.join(ROOT, "weights", "stabiliser.npz")
 MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan

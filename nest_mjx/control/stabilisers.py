@@ -1,4 +1,4 @@
-"""The stabiliser interface and its baselines: locked, reactive PID, model-based feedforward.
+"""The stabiliser interface and its baselines: locked, reactive PID, model-based feedforward, PID + rate feedforward.
 
 A stabiliser is a pure function `(params, obs, memory) -> (Command, memory)`: `params`
 are its gains (or a policy's weights), `memory` a small pytree of its own (an integrator
@@ -12,11 +12,19 @@ pitch and rates; platform roll and pitch errors = setpoint minus the deck-relati
 attitude measured by the leg encoders through forward kinematics. The baselines also
 read the setpoint itself (which the simulator holds; a policy sees it only through the
 error).
+
+The baselines' default gains are read from `tuned_gains.json` beside this file, which
+`bench/tune_baselines.py --grid full --write` writes from the winners of its full grid on
+seas and seeds the evaluation never sees: the tuner's output is the single source of
+truth (`tests/test_tuning.py` holds the defaults to it). While that file says
+`"provisional": true`, its values were not chosen by a committed full grid yet.
 """
 
 from __future__ import annotations
 
 import functools
+import json
+from importlib import resources
 from typing import Any, Callable, NamedTuple
 
 import jax
@@ -62,36 +70,62 @@ def observe(sim: Simulator, state: SimState) -> StabiliserObs:
 Stabiliser = Callable[[Any, StabiliserObs, Any], tuple[Command, Any]]
 
 
+#: The file the tuner writes and the defaults come from (package data of nest_mjx.control).
+TUNED_GAINS_FILE = "tuned_gains.json"
+
+
+def tuned_gains_record() -> dict[str, Any]:
+    """The committed tuner record: {"provisional", "command", ..., "gains": {controller: {gain: value}}}."""
+    text = resources.files("nest_mjx.control").joinpath(TUNED_GAINS_FILE).read_text(encoding="utf-8")
+    return json.loads(text)
+
+
+_TUNED = tuned_gains_record()["gains"]
+
+
 class PidGains(NamedTuple):
     """Feedback on the platform's measured world attitude, in rad/s of setpoint rate per rad.
 
     Because the command is a rate integrated into the setpoint, `kp` acts as the loop's
-    bandwidth (1/s). Tuned on seas and seeds the evaluation never sees
-    (`bench/tune_baselines.py`; on the CPU with its grid cut to kp 6-64 x ki 0-6 at
-    kd 0.05 and two tuning directions): the score (mean Nest / deck tilt over the three
-    sea states) falls from 0.39-0.44 at kp 10 to 0.16 at kp 45 and rises again by kp 64, where
-    the ~60 ms actuator lag eats the phase margin.
+    bandwidth (1/s); `ki` (1/s^2) removes the sensors' slow attitude error, `kd` (s) damps
+    with the measured platform rate. Defaults: `tuned_gains.json` (see the module doc).
     """
 
-    kp: float = 45.0
-    ki: float = 2.0
-    kd: float = 0.05
+    kp: float = _TUNED["pid"]["kp"]
+    ki: float = _TUNED["pid"]["ki"]
+    kd: float = _TUNED["pid"]["kd"]
 
 
 class FeedforwardGains(NamedTuple):
     """Inverse kinematics of the measured vessel attitude, led by the actuator lag, plus feedback.
 
-    lead 0.065 s: the leg drivers' lag (0.03 s) plus the servo's ramp lag (0.033 s);
-    track: fraction of the setpoint error closed each control step; feedback on the
-    platform's world attitude removes what the vessel estimate gets wrong (1/s). Swept on
-    the tuning seas (`bench/tune_baselines.py`, on the CPU over lead 0.065/0.1 x track
-    0.5/0.8 x feedback 1/3): the model's lead, track 0.8 and feedback 1 score best (0.13,
-    against 0.23 for track 0.5).
+    lead (s): how far ahead the vessel attitude is predicted (the leg drivers' lag, 0.03 s,
+    plus the servo's ramp lag, 0.033 s, is the model's value); track: fraction of the
+    setpoint error closed each control step; feedback on the platform's world attitude
+    removes what the vessel estimate gets wrong (1/s). Defaults: `tuned_gains.json`.
     """
 
-    lead: float = 0.065
-    track: float = 0.8
-    feedback: float = 1.0
+    lead: float = _TUNED["feedforward"]["lead"]
+    track: float = _TUNED["feedforward"]["track"]
+    feedback: float = _TUNED["feedforward"]["feedback"]
+
+
+class PidFfGains(NamedTuple):
+    """PID on the platform's measured world attitude plus feedforward of the measured vessel rate.
+
+    `ff` (dimensionless) is the share of the vessel's measured roll/pitch rate the platform
+    counter-rotates at (1: the rigid-body ideal); `kp`, `ki`, `kd` as in `PidGains`, acting
+    on what the feedforward leaves. Defaults: `tuned_gains.json`.
+    """
+
+    kp: float = _TUNED["pid_ff"]["kp"]
+    ki: float = _TUNED["pid_ff"]["ki"]
+    kd: float = _TUNED["pid_ff"]["kd"]
+    ff: float = _TUNED["pid_ff"]["ff"]
+
+
+#: Each tuned baseline's gains type, by controller name (the JSON's "gains" keys).
+GAINS_TYPES: dict[str, type] = {"pid": PidGains, "feedforward": FeedforwardGains, "pid_ff": PidFfGains}
 
 
 def _rate_command(rate: jax.Array, max_rate: float) -> Command:
@@ -113,6 +147,30 @@ def make_pid(max_rate: float, dt: float) -> Stabiliser:
         return _rate_command(rate, max_rate), integral
 
     return pid
+
+
+@functools.lru_cache(maxsize=None)
+def make_pid_ff(max_rate: float, dt: float) -> Stabiliser:
+    """PID with feedforward of the measured vessel rate (gains `PidFfGains`): what a control engineer tries next.
+
+    The plate's world attitude is (to first order) the vessel's plus the deck-relative
+    setpoint, so a setpoint rate of -vessel rate holds the plate still whatever the waves
+    do; the PID needs to close only what that leaves (the actuator lag, the rate sensor's
+    noise and bias, the kinematics' nonlinearity) instead of the whole wave motion:
+
+        rate = -ff * vessel_rate - (kp * platform_rp + ki * integral(platform_rp) + kd * platform_rate)
+
+    Unlike `feedforward` it needs no model of the linkage (no inverse kinematics, no lead):
+    only the two measured rates and attitude the PID already reads.
+    """
+
+    def pid_ff(gains: PidFfGains, obs: StabiliserObs, integral: jax.Array) -> tuple[Command, jax.Array]:
+        integral = integral + dt * obs.platform_rp
+        feedback = gains.kp * obs.platform_rp + gains.ki * integral + gains.kd * obs.platform_rates
+        rate = -gains.ff * obs.vessel_rates - feedback
+        return _rate_command(rate, max_rate), integral
+
+    return pid_ff
 
 
 def levelling_setpoint(vessel_rp: jax.Array) -> jax.Array:
@@ -152,12 +210,17 @@ def baseline(name: str, sim: Simulator) -> tuple[Stabiliser, Any, Any]:
         return make_pid(max_rate, dt), PidGains(), jnp.zeros(2, jnp.float32)
     if name == "feedforward":
         return make_feedforward(max_rate, dt), FeedforwardGains(), jnp.zeros(())
-    raise ValueError(f"unknown controller {name!r}; choose locked, pid or feedforward")
+    if name == "pid_ff":
+        return make_pid_ff(max_rate, dt), PidFfGains(), jnp.zeros(2, jnp.float32)
+    raise ValueError(f"unknown controller {name!r}; choose locked, pid, feedforward or pid_ff")
 
 
 __all__ = [
     "FeedforwardGains",
+    "GAINS_TYPES",
+    "PidFfGains",
     "PidGains",
+    "TUNED_GAINS_FILE",
     "Stabiliser",
     "StabiliserObs",
     "baseline",
@@ -165,7 +228,9 @@ __all__ = [
     "locked",
     "make_feedforward",
     "make_pid",
+    "make_pid_ff",
     "make_policy_stabiliser",
     "observe",
     "observe_one",
+    "tuned_gains_record",
 ]

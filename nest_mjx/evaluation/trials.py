@@ -22,7 +22,7 @@ from waves import SeaState
 from waves.sea_state import FETCH_M
 from waves.spectra import eckv_omega_c_from_fetch
 
-CONTROLLERS = ("locked", "pid", "feedforward", "sac")
+CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")
 
 
 @functools.lru_cache(maxsize=1)
@@ -61,6 +61,9 @@ def rollout_metrics(
 ) -> dict[str, jax.Array]:
     """Run every trial; per-trial mean tilts (rad), below-1-deg fraction, non-finite flag.
 
+    Also `command_change_rms`: the rms step-to-step change of the rate command (in its
+    [-1, 1] units, over both axes and the scored steps), the actuator activity that SAC's
+    reward penalises and that tells a chattering controller from a smooth one.
     `params` are shared by every env, or one set per env when `per_env_params` (gain sweeps).
     """
     batch = sea.wind_speed.shape[0]
@@ -82,17 +85,21 @@ def rollout_metrics(
             "deck": sums["deck"] + add(deck),
             "nest": sums["nest"] + add(nest),
             "below": sums["below"] + add((nest < one_deg).astype(jnp.float32)),
+            "change": sums["change"] + add(jnp.mean(jnp.square(command.platform_rate - sums["last"]), -1)),
+            "last": command.platform_rate,
             "nonfinite": bad,
         }
         return (state, memory, sums), None
 
     zeros = jnp.zeros(batch, jnp.float32)
-    sums = {"deck": zeros, "nest": zeros, "below": zeros, "nonfinite": jnp.zeros(batch, bool)}
+    sums = {"deck": zeros, "nest": zeros, "below": zeros, "change": zeros, "last": jnp.zeros((batch, 2), jnp.float32),
+            "nonfinite": jnp.zeros(batch, bool)}
     (_, _, sums), _ = jax.lax.scan(body, (state, memory, sums), jnp.arange(warmup_steps + scored_steps))
     return {
         "mean_deck_tilt": sums["deck"] / scored_steps,
         "mean_nest_tilt": sums["nest"] / scored_steps,
         "below_1deg": sums["below"] / scored_steps,
+        "command_change_rms": jnp.sqrt(sums["change"] / scored_steps),
         "nonfinite": sums["nonfinite"],
     }
 
