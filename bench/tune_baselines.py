@@ -15,7 +15,7 @@ command above CHATTER_MAX (0.3; the shipped SAC policy's worst tuning sea is 0.2
 PID's 0.21, a derivative gain past the rate loop's stability limit 0.9-1.3).
 
 `--grid full` runs every point of FULL_GRIDS on all 24 seas, gains riding along as
-per-env params (one vmapped rollout per controller, grid points x seas envs: 12,216 envs of
+per-env params (one vmapped rollout per controller, grid points x seas envs: 16,056 envs of
 80 s in all); it writes every point's score to bench/results/tune-baselines/full.{md,json}
 (`--out` elsewhere) and, with `--write`, the winners to `nest_mjx/control/tuned_gains.json`
 ("provisional": false), where the baselines' defaults come from. The grid must bracket the
@@ -71,11 +71,12 @@ SCORED_S = 40.0
 #: The full grids, axis by axis, geometric in the loop gains (x sqrt 2 in pid's kp, x 2 elsewhere).
 #: Chosen from CPU sweeps on the CPU seas: pid's kp stops helping at 90-128 and is unstable or
 #: chatters from 180 (256 without damping); kd keeps helping until it chatters (12.8); feedforward's
-#: feedback peaks near 16 and its track near 0.2; pid_ff's ff is flat within 0.7-1.3.
+#: feedback peaks near 16 and its track near 0.2; pid_ff's ff and both ki are flat (within
+#: 0.7-1.3 and 0-4), so those axes reach well past the flat part.
 FULL_GRIDS: dict[str, dict[str, list[float]]] = {
     "pid": {
         "kp": [16.0, 22.0, 32.0, 45.0, 64.0, 90.0, 128.0, 180.0],
-        "ki": [0.0, 1.0, 4.0],
+        "ki": [0.0, 1.0, 4.0, 16.0],
         "kd": [0.0, 0.4, 0.8, 1.6, 3.2, 6.4, 12.8],
     },
     "feedforward": {
@@ -85,9 +86,9 @@ FULL_GRIDS: dict[str, dict[str, list[float]]] = {
     },
     "pid_ff": {
         "kp": [16.0, 32.0, 64.0, 128.0],
-        "ki": [0.0, 1.0, 4.0],
-        "kd": [0.0, 0.8, 1.6, 3.2, 6.4, 12.8],
-        "ff": [0.7, 1.0, 1.3],
+        "ki": [0.0, 1.0, 4.0, 16.0],
+        "kd": [0.0, 1.6, 3.2, 6.4, 12.8],
+        "ff": [0.4, 0.7, 1.0, 1.3],
     },
 }
 #: Grid edges that are physical bounds, where a winner is allowed: a zero gain switches its term
