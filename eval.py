@@ -80,8 +80,8 @@ def _parser() -> OneLineParser:
     parser.add_argument("--trials", type=_trials_spec, default="paper", help="'paper' (15 trials) or N per sea state")
     parser.add_argument("--json", type=_json_path, metavar="FILE", help="also write per-trial results and the summary")
     parser.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
-    parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=20.0, metavar="S",
-                        help="unscored settling time per trial, s (default 20)")
+    parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=report.WARMUP_S, metavar="S",
+                        help=f"unscored time from sensor power-on per trial, s (default {report.WARMUP_S:g})")
     parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), default=60.0, metavar="S",
                         help="scored time per trial, s (default 60)")
     parser.add_argument("--directions", type=finite_float, nargs=2, metavar=("LO", "HI"),

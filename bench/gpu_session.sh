@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # A GPU session's work as named stages, logged to OUT/session.log; every file they write is
 # packed into OUT/results.tgz (the device tool returns at most 8 files).
-# A device call lasts at most 600 s: `coldstart tune train` (~8 min with 3 training
-# minutes) is one call, `paper trials1000 ideal` the next.
+# A device call lasts at most 600 s: `tune train trials1000` with 2 training minutes fits one.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train paper trials1000 ideal
 set -u
@@ -16,12 +15,15 @@ log="$out/session.log"
 policy="$out/mixed/policy.npz"
 [ -f "$policy" ] || policy=weights/stabiliser.npz
 controllers="locked pid feedforward pid_ff sac"
+active="sac pid_ff feedforward pid"  # every run reports its own deck tilt, so locked's table adds nothing at 1000
 step() {  # step SECONDS NAME CMD... : run one stage under a time limit, logged
     local limit=$1 name=$2; shift 2
     echo "=== $name ($(date +%T), limit ${limit} s)" | tee -a "$log"
     timeout "$limit" "$@" 2>&1 | grep -v "^Failed to import \(mujoco_\)\?warp:" | tee -a "$log"
     echo "=== $name exit ${PIPESTATUS[0]}" | tee -a "$log"
+    pack
 }
+pack() { tar czf "$root/results.tgz" -C "$out" . && cp "$log" "$root/session.log"; }  # after every stage: a call cut short keeps what it did
 weights() { [ "$1" = sac ] && echo "--weights $policy"; }
 nvidia-smi -L | tee -a "$log"
 git log -1 --format='commit %H' 2>/dev/null | tee -a "$log"
@@ -33,11 +35,11 @@ for stage in $stages; do
         sweepsmall) step 170 fft_sweep_small python3 bench/fft_fused_bench.py --sweep small --batches 4096 16384 --json "$out/fft_sweep.json" ;;
         coldstart) step 100 cold_start python3 bench/cold_start.py --seas 96 --controllers pid feedforward --json "$out/cold_start.json" ;;
         tune)
-            step 240 tune_baselines python3 bench/tune_baselines.py --grid full --write
+            step 120 tune_baselines python3 bench/tune_baselines.py --grid full --write
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
-            step "$(awk "BEGIN {print int(60 * $minutes + 60)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
+            step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
             rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt"
             policy="$out/mixed/policy.npz" ;;
         paper)
@@ -45,8 +47,8 @@ for stage in $stages; do
                 step 90 "paper_$c" python3 eval.py --controller "$c" $(weights "$c") --trials paper --json "$out/paper_$c.json"
             done ;;
         trials1000)
-            for c in $controllers; do
-                step 120 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --json "$out/trials1000_$c.json"
+            for c in $active; do
+                step 85 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --json "$out/trials1000_$c.json"
             done ;;
         ideal)
             for c in pid feedforward pid_ff sac; do
@@ -55,4 +57,4 @@ for stage in $stages; do
         *) echo "unknown stage $stage" | tee -a "$log" ;;
     esac
 done
-tar czf "$root/results.tgz" -C "$out" . && cp "$log" "$root/session.log" && rm -rf "$out"
+pack && rm -rf "$out"

@@ -18,6 +18,7 @@ import numpy as np
 
 from nest_mjx.sim.simulator import Simulator
 from nest_mjx.control.stabilisers import Stabiliser, baseline, observe
+from nest_mjx.evaluation.report import WARMUP_S
 from waves import SeaState
 from waves.sea_state import FETCH_M
 from waves.spectra import eckv_omega_c_from_fetch
@@ -115,7 +116,7 @@ def run_trials(
     wind_speed: np.ndarray,
     wind_direction_deg: np.ndarray,
     seeds: np.ndarray,
-    warmup_s: float = 20.0,
+    warmup_s: float = WARMUP_S,
     scored_s: float = 60.0,
     stabiliser: tuple[Stabiliser, Any, Any] | None = None,
     sim: Simulator | None = None,
