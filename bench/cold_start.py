@@ -154,6 +154,19 @@ def warmup_from(windows: np.ndarray, tolerance: float = 0.10) -> float:
     return float(np.argmax(pairs <= (1.0 + tolerance) * steady)) * WINDOW_S
 
 
+def rescore(path: Path) -> None:
+    """A recorded run (`--json`), summarised again: the grid's winner, its edges, each controller's warm-up."""
+    record = json.loads(path.read_text())
+    best = min(record["grid"], key=lambda r: r["mean_error_deg"])
+    winner = {k: best[k] for k in GRID}
+    print(f"{path}: {record['seas']} seas on {record['device']}; winner {winner} "
+          f"({best['mean_error_deg']:.3f} deg), on a grid edge: {edges(winner) or 'none'}")
+    for controller, run in record["warmup"].items():
+        windows = np.asarray(run["windows_deg"])
+        print(f"{controller:12s} windows (deg) {' '.join(f'{w:.3f}' for w in windows)}; "
+              f"steady {windows[-max(1, len(windows) // 3):].mean():.3f}; warm-up {warmup_from(windows):.0f} s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seas", type=int, default=24, help="tuning seas (a multiple of 3)")
@@ -161,7 +174,12 @@ def main() -> None:
     parser.add_argument("--warmup-seconds", type=float, default=120.0, help="controller run for part 2, s")
     parser.add_argument("--controllers", nargs="*", default=["pid", "feedforward"])
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--rescore", type=Path, metavar="JSON",
+                        help="print a recorded run's winner and warm-ups again, by this script's criteria, and exit")
     args = parser.parse_args()
+    if args.rescore:
+        rescore(args.rescore)
+        return
     sea, _ = tuning_seas(args.seas)
     start = time.perf_counter()
     sim = Simulator()
