@@ -17,7 +17,7 @@ BATCH = 3
 @pytest.fixture(scope="module")
 def env_reset():
     """The batched training env and its compiled reset (BATCH envs)."""
-    env = make_training_env("rough", EPISODE)
+    env = make_training_env("rough", EPISODE, stagger=False)  # in step, so the time limit lands on a known step
     return env, jax.jit(env.reset)
 
 
@@ -80,3 +80,11 @@ def test_reward_tracks_nest_tilt(rollout) -> None:
     reward = np.asarray(state.reward)
     expected = -tilt - 0.5 * (tilt > 1.0)  # zero action: no smoothness term
     assert np.allclose(reward, expected, atol=1e-4)
+
+
+def test_staggered_first_episodes_end_apart() -> None:
+    """The training env spreads the batch's episode clocks, so the time limits (and power-ons) do not coincide."""
+    episode, batch = 40, 16
+    env = make_training_env("rough", episode)
+    steps = np.asarray(jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(1), batch)).info["steps"])
+    assert np.all((0 <= steps) & (steps < episode)) and len(np.unique(steps)) >= batch // 2

@@ -38,7 +38,7 @@ from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 
 from nest_mjx.sim.simulator import Command, SimConfig, Simulator
 from nest_mjx.control.stabilisers import observe_one
-from nest_mjx.envs.autoreset import FreshSeaAutoReset
+from nest_mjx.envs.autoreset import FreshSeaAutoReset, StaggeredEpisodes
 from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
@@ -105,9 +105,10 @@ class NestStabiliserEnv(Env):
         )
 
 
-def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig()) -> Env:
-    """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset."""
-    return FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config), episode_steps, 1)))
+def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig(), stagger: bool = True) -> Env:
+    """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset, staggered first episodes."""
+    env = FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config), episode_steps, 1)))
+    return StaggeredEpisodes(env, episode_steps) if stagger else env
 
 
 register_environment("nest_stabiliser", NestStabiliserEnv)
