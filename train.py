@@ -20,10 +20,10 @@ import math
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 
+from agents.atomic_file import write_atomically
 from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
@@ -109,35 +109,6 @@ def _train_config(settings: dict):
     )
 
 
-def _write_atomically(path: str, write, mode: str = "w") -> None:
-    """write(file) into a temporary file beside path, fsync it, then os.replace it onto path (all or nothing)."""
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=f".tmp-{os.path.basename(path)}-")
-    try:
-        with os.fdopen(fd, mode, **({"newline": "", "encoding": "utf-8"} if "b" not in mode else {})) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    _fsync_dir(os.path.dirname(os.path.abspath(path)))
-
-
-def _fsync_dir(folder: str) -> None:
-    """Make a rename in folder durable (where the OS lets a directory be fsynced)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def _write_rows(f, rows: list[dict]) -> None:
     writer = csv.DictWriter(f, fieldnames=list(rows[0]))
     writer.writeheader()
@@ -210,10 +181,10 @@ def main(argv: list[str] | None = None) -> int:
         """The checkpoint, metrics.csv and policy.npz of the state after the last logged epoch, each atomically."""
         save_checkpoint(checkpoint, state, {"rows": rows})
         if rows:
-            _write_atomically(os.path.join(folder, "metrics.csv"), lambda f: _write_rows(f, rows))
+            write_atomically(os.path.join(folder, "metrics.csv"), lambda f: _write_rows(f, rows))
         policy = actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
                               config.sac.obs_clip)
-        _write_atomically(os.path.join(folder, "policy.npz"), policy.save, "wb")
+        write_atomically(os.path.join(folder, "policy.npz"), policy.save, "wb")
 
     say(f"training the stabiliser on {settings['sea']} seas, sensors {settings['sensors']}: {config.num_envs} envs, "
         f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")

@@ -29,8 +29,6 @@ good to 2^31 transitions.
 import dataclasses
 import json
 import math
-import os
-import tempfile
 import zipfile
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -41,6 +39,7 @@ import numpy as np
 from brax.envs.base import Env, State
 
 from agents import normalizer
+from agents.atomic_file import write_atomically
 from agents.replay import ReplayBuffer, Transition, insert, replay_init, sample
 from agents.sac import SACConfig, TrainState, explore_action, sac_init, sac_update
 
@@ -313,26 +312,7 @@ def save_checkpoint(path: str, loop_state: PyTree, extra: dict | None = None) ->
     }
     arrays[_VERSION_KEY] = np.asarray(CHECKPOINT_VERSION, np.int64)
     arrays[_EXTRA_KEY] = np.asarray(json.dumps(extra or {}))
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-ckpt-")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    try:  # make the rename itself durable (POSIX; skipped where a directory cannot be opened or fsynced)
-        dir_fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(dir_fd)
-    except OSError:
-        pass
-    finally:
-        os.close(dir_fd)
+    write_atomically(path, lambda f: np.savez(f, **arrays), "wb")
 
 
 def load_checkpoint(path: str, template: PyTree) -> tuple[PyTree, dict]:
