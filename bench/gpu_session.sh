@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A GPU session's work as named stages, logged to OUT/session.log; every file they write is
 # packed into OUT/results.tgz (the device tool returns at most 8 files).
-# A device call lasts at most 600 s: `tune train trials1000` with 2 training minutes fits one.
+# A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
+# 4 x 85 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train paper trials1000 ideal
 set -u
@@ -35,7 +36,7 @@ for stage in $stages; do
         sweepsmall) step 170 fft_sweep_small python3 bench/fft_fused_bench.py --sweep small --batches 4096 16384 --json "$out/fft_sweep.json" ;;
         coldstart) step 100 cold_start python3 bench/cold_start.py --seas 96 --controllers pid feedforward --json "$out/cold_start.json" ;;
         tune)
-            step 120 tune_baselines python3 bench/tune_baselines.py --grid full --write
+            step 200 tune_baselines python3 bench/tune_baselines.py --grid full --write
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
