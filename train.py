@@ -37,7 +37,7 @@ SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per ep
 # 0.3: 88/86.5 % (BENCHMARKS.md).
 GAMMA = 0.5
 # 60 s episodes at the 50 Hz control rate: every episode starts from sensor power-on, and
-# the filters need ~20 s to align (bench/cold_start.py), so most of what the agent sees is
+# the stabilised Nest needs 20-40 s to settle after it (bench/cold_start.py), so most of what the agent sees is
 # the aligned plant it will run on, with the cold start still in every episode.
 EPISODE_STEPS = 3000
 CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)

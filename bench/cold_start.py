@@ -79,7 +79,7 @@ def filter_errors(motion, keys: jax.Array, params: AttitudeParams) -> jax.Array:
         k_init, k_run = jax.random.split(key)
         first = jax.tree.map(lambda x: x[0], body)
         sensor, gyro, accel = imu_measure(imu_init(k_init, imu), k_run, imu, first.omega_body, jnp.zeros(3), first.quat, dt)
-        filt = attitude_power_on(gyro, accel, rpy_from_quat(first.quat)[2])
+        filt = attitude_power_on(gyro, accel, 0.0)  # no compass here: roll and pitch do not depend on the start yaw
 
         def step(carry, inputs):
             sensor, filt, vel = carry

@@ -89,7 +89,7 @@ def _wave_run_one(key, imu_params, filter_params, dt, n, roll_error0, power_on):
     if power_on:
         quat, omega, accel, _, _ = wave_truth(0.0)
         sensor, gyro, acc = imu.imu_measure(sensor, jax.random.fold_in(k_run, 0), imu_params, omega, accel, quat, dt)
-        filt = af.attitude_power_on(gyro, acc, rot.rpy_from_quat(quat)[2])
+        filt = af.attitude_power_on(gyro, acc, 0.0)  # no compass: roll and pitch do not depend on the start yaw
     else:
         filt = af.attitude_init(quat0)
     carry = (sensor, filt)

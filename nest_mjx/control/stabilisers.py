@@ -142,11 +142,16 @@ def make_pid(max_rate: float, dt: float) -> Stabiliser:
     """The paper's reactive baseline: PID (gains `PidGains`) on the platform's measured attitude only."""
 
     def pid(gains: PidGains, obs: StabiliserObs, integral: jax.Array) -> tuple[Command, jax.Array]:
-        integral = integral + dt * obs.platform_rp
-        rate = -(gains.kp * obs.platform_rp + gains.ki * integral + gains.kd * obs.platform_rates)
-        return _rate_command(rate, max_rate), integral
+        feedback, integral = _pid_feedback(gains, obs, integral, dt)
+        return _rate_command(-feedback, max_rate), integral
 
     return pid
+
+
+def _pid_feedback(gains: PidGains | PidFfGains, obs: StabiliserObs, integral: jax.Array, dt: float) -> tuple[jax.Array, jax.Array]:
+    """kp * platform_rp + ki * integral(platform_rp) + kd * platform_rate, and the updated integral."""
+    integral = integral + dt * obs.platform_rp
+    return gains.kp * obs.platform_rp + gains.ki * integral + gains.kd * obs.platform_rates, integral
 
 
 @functools.lru_cache(maxsize=None)
@@ -165,8 +170,7 @@ def make_pid_ff(max_rate: float, dt: float) -> Stabiliser:
     """
 
     def pid_ff(gains: PidFfGains, obs: StabiliserObs, integral: jax.Array) -> tuple[Command, jax.Array]:
-        integral = integral + dt * obs.platform_rp
-        feedback = gains.kp * obs.platform_rp + gains.ki * integral + gains.kd * obs.platform_rates
+        feedback, integral = _pid_feedback(gains, obs, integral, dt)
         rate = -gains.ff * obs.vessel_rates - feedback
         return _rate_command(rate, max_rate), integral
 
