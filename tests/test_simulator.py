@@ -13,6 +13,8 @@ from nest_mjx.vessel.hull import hull_mesh, hydrostatic_properties
 from nest_mjx.vessel.hydrostatics import DampingParams
 from nest_mjx.sim.low_level import LowLevelParams
 from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
+from nest_mjx.sensors.suite import SensorSuite
+from nest_mjx.sim.nest_attitude import platform_rp_through_hull
 from nest_mjx.sim.simulator import SimConfig, SimState, Simulator, locked_command
 from nest_mjx.control.stabilisers import baseline
 from nest_mjx.evaluation.trials import rollout_metrics_jit, sea_states
@@ -121,23 +123,39 @@ def rough_run():
     state = sim.reset(jax.random.PRNGKey(3), sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), 10 + np.arange(4)))
     command = jax.tree.map(lambda x: jnp.broadcast_to(x, (4,) + x.shape), locked_command())
 
+    def plate_errors(s: SimState) -> jax.Array:
+        """Plate roll/pitch error of: its own filter, the fused reading, the through-hull path on the true hull."""
+        truth = rpy_from_quat(sim.layout.plate_motion(s.data).quat)[:2]
+        own = rpy_from_quat(s.sensors.platform_attitude.quat)[:2]
+        true_hull = s.sensors._replace(vessel_attitude=s.sensors.vessel_attitude._replace(quat=sim.layout.hull_motion(s.data).quat))
+        exact = platform_rp_through_hull(true_hull, sim.layout.leg_lengths(s.data), sim.config.vessel.nest)
+        return jnp.stack([own, s.readings.platform_rp, exact]) - truth
+
     def body(s: SimState, _: None):
         s = sim.step(s, command)
         truth = jax.vmap(rpy_from_quat)(s.data.qpos[:, 3:7])[:, :2]
-        return s, (s.readings.vessel_rp - truth, s.data.qpos[:, :2])
+        return s, (s.readings.vessel_rp - truth, jax.vmap(plate_errors)(s), s.data.qpos[:, :2])
 
-    _, (error, xy) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=2000))(state)
-    return np.degrees(np.asarray(error)), np.asarray(xy)
+    _, (error, plate, xy) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=2000))(state)
+    return np.degrees(np.asarray(error)), np.degrees(np.asarray(plate)), np.asarray(xy)
 
 
 def test_vessel_attitude_filter_error_in_rough_sea(rough_run) -> None:
-    error, _ = rough_run
+    error, _, _ = rough_run
     rms = np.sqrt(np.mean(error[250:] ** 2, axis=(0, 1)))  # per axis, after 5 s
     assert np.all(rms < 0.5)  # the documented size (nest_mjx.sensors.suite)
 
 
+def test_plate_attitude_through_the_hull_beats_the_plate_filter_alone(rough_run) -> None:
+    """The encoder path is exact on the true hull; blended in (the shipped weight), it lowers the plate's estimate error."""
+    _, plate, _ = rough_run
+    assert np.abs(plate[:, :, 2]).max() < 2e-3  # forward kinematics composed with the hull: the true plate attitude
+    own, fused = (np.sqrt(np.mean(plate[1000:, :, i] ** 2)) for i in (0, 1))  # after 20 s: both filters aligned
+    assert SensorSuite().encoder_weight > 0.0 and fused < 0.95 * own
+
+
 def test_position_hold_keeps_vessel_near_station(rough_run) -> None:
-    _, xy = rough_run
+    _, _, xy = rough_run
     assert np.linalg.norm(xy, axis=-1).max() < 3.0  # GPS drift is ~1 m per axis
 
 

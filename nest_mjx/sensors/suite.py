@@ -77,6 +77,10 @@ class SensorSuite:
     imu: ImuParams = ImuParams()
     attitude: AttitudeParams = AttitudeParams()
     gps: GpsParams = GpsParams()
+    #: Weight of the vessel filter (x) leg encoders in the platform's roll/pitch estimate
+    #: (0 = the platform filter alone; `nest_mjx.sim.nest_attitude`). An estimator setting:
+    #: the sensors stay as they are.
+    encoder_weight: float = 0.7
 
 
 #: The named suites `eval.py --sensors` and `train.py --sensors` choose from: the sensors as

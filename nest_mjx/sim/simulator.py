@@ -29,6 +29,7 @@ from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, sense
 from nest_mjx.sim.config import ForceHook, SimConfig
 from nest_mjx.sim.hull_forces import HullForces
 from nest_mjx.sim.layout import ModelLayout
+from nest_mjx.sim.nest_attitude import fuse_platform_attitude
 from nest_mjx.sim.low_level import (
     Command,
     HoldState,
@@ -104,7 +105,12 @@ class Simulator:
         """Sensors powered on at the state's current pose: fresh biases, filters aligned from the first readings."""
         vessel, platform = self.layout.hull_motion(state.data), self.layout.plate_motion(state.data)
         sensors, readings = init_sensors(key, vessel, platform, self.config.control_dt, self.config.sensors)
-        return state._replace(sensors=sensors, readings=readings)
+        return state._replace(sensors=sensors, readings=self._fused(readings, sensors, state.data))
+
+    def _fused(self, readings: Readings, sensors: SensorState, data: mjx.Data) -> Readings:
+        """The readings with the platform attitude blended through the hull (`SensorSuite.encoder_weight`)."""
+        cfg = self.config
+        return fuse_platform_attitude(readings, sensors, self.layout.leg_lengths(data), cfg.vessel.nest, cfg.sensors.encoder_weight)
 
     def place_hull(self, state: SimState, pos: jax.Array, quat: jax.Array) -> SimState:
         """Move one env's hull to (pos, quat) at rest, legs at mid-stroke, chain closed."""
@@ -145,7 +151,7 @@ class Simulator:
             setpoint=setpoint,
             hold=hold,
             sensors=sensors,
-            readings=readings,
+            readings=self._fused(readings, sensors, data),
             key=key,
             nonfinite=~finite,
         )
