@@ -21,6 +21,7 @@ NEST_MJX_ALLOWED: dict[str, set[str]] = {
     "envs": {"rotations", "nest", "vessel", "sensors", "sim", "control", "waves"},
     "evaluation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "waves"},
     "uav": {"rotations", "nest", "vessel", "sensors", "sim", "waves"},
+    "rendering": {"rotations", "nest", "vessel", "waves"},  # the UAV's cameras and LiDAR: scene geometry + the sea
 }
 
 
