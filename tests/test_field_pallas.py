@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import jax
@@ -112,16 +113,19 @@ def test_unsupported_settings_raise(spectrum: WaveSpectrum, grid: WaveGrid, kwar
         field_at_fused(grid, _take(spectrum, 2), 0.0, **kwargs)
 
 
+#: The card the GPU sessions run on, as an abstract lowering target: from jax 0.11 the Triton lowering asks the
+#: device (or the abstract mesh's device) which GPU it compiles for, and a CPU-only host has none.
+ABSTRACT_H100 = dict(device_kind="NVIDIA H100 80GB HBM3", num_cores=None, platform="gpu")
+
+
 @pytest.mark.parametrize("precision", ["fp16x3", "tf32x3", "fp16"])
 def test_lowers_to_triton_for_cuda(spectrum: WaveSpectrum, precision: str) -> None:
-    """The Pallas -> Triton IR lowering runs without a GPU (jax <= 0.10 lowers for CUDA anywhere)."""
+    """The Pallas -> Triton IR lowering runs without a GPU, for an abstract H100 (jax 0.10 and 0.11 alike)."""
     packed = pack_spectrum(GRID, _take(spectrum, 4))
     step = jax.jit(lambda p: field_at_fused(GRID, p, 1.0, block=2, precision=precision, interpret=False).channels)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)
-            text = step.trace(packed).lower(lowering_platforms=("cuda",)).as_text()
-    except RuntimeError as error:  # newer jax asks for a GPU (or an abstract one) to lower for
-        pytest.skip(f"cross-lowering for CUDA unavailable here: {error}")
-    assert "triton" in text
-
+    target = jax.sharding.AbstractMesh((1,), ("x",), abstract_device=jax.sharding.AbstractDevice(**ABSTRACT_H100))
+    with warnings.catch_warnings(), jax.sharding.use_abstract_mesh(target):
+        warnings.simplefilter("ignore", DeprecationWarning)  # jax 0.11 deprecates the Pallas Triton backend
+        text = step.trace(packed).lower(lowering_platforms=("cuda",)).as_text()
+    calls = re.findall(r"stablehlo\.custom_call @__gpu\$xla\.gpu\.triton", text)
+    assert len(calls) == 1, "one fused Triton kernel per field step"

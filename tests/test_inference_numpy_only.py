@@ -84,3 +84,31 @@ def test_the_jax_policy_eval_runs_matches_the_numpy_policy_on_the_shipped_weight
     assert len(dots) == len(policy.weights)
     highest = jax.lax.Precision.HIGHEST
     assert all(e.params["precision"] in ((highest, highest), highest) for e in dots), [e.params for e in dots]
+
+
+def test_the_shipped_weights_load_through_inference_with_the_papers_architecture():
+    from agents.inference import Policy
+    from agents.sac import SACConfig
+
+    policy = Policy.load(str(SHIPPED))
+    config = SACConfig()
+    assert [int(n) for n in policy.arrays["layer_sizes"]] == [10, *config.actor_hidden, 2] == [10, 128, 128, 64, 64, 2]
+    assert [w.shape for w in policy.weights] == [(10, 128), (128, 128), (128, 64), (64, 64), (64, 2)]
+    assert [b.shape for b in policy.biases] == [(128,), (128,), (64,), (64,), (2,)]
+    assert policy.activation == config.activation
+    np.testing.assert_array_equal(policy.action_low, [-1.0, -1.0])  # the env's action box: x 0.6 rad/s on the Nest
+    np.testing.assert_array_equal(policy.action_high, [1.0, 1.0])
+    assert np.all(np.isfinite(policy.obs_mean)) and np.all(policy.obs_std > 0.0)
+    assert all(np.all(np.isfinite(w)) for w in policy.weights + policy.biases)
+
+    obs = _observation_batch(policy)
+    actions = policy(obs)
+    assert actions.shape == (len(obs), 2) and actions.dtype == np.float32
+    assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
+    # A trained stabiliser turns a tilted Nest back: the recorded observations with the Nest's measured roll
+    # (observation 5) raised by 3 deg get a roll-rate command lower, by most of the command range, than with it
+    # lowered by 3 deg (a constant or input-blind network, or one with the sign wrong, fails).
+    up, down = obs[:192].copy(), obs[:192].copy()
+    up[:, 4] += np.deg2rad(3.0)
+    down[:, 4] -= np.deg2rad(3.0)
+    assert float(np.mean(policy(up)[:, 0] - policy(down)[:, 0])) < -0.5

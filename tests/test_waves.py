@@ -132,7 +132,7 @@ def _dominant_mode_only(spec: WaveSpectrum) -> tuple[WaveSpectrum, tuple[int, in
 
 
 @pytest.mark.parametrize("direction_deg", [0.0, 60.0, 150.0, 250.0])
-def test_single_component_crest_moves_downwind_at_phase_speed(direction_deg: float) -> None:
+def test_single_component_crest_moves_at_phase_speed(direction_deg: float) -> None:
     _, spec = _spectrum("moderate", seeds=1, direction_deg=direction_deg)
     single, (iy, ix) = _dominant_mode_only(spec)
     n, tile = GRID.n, float(spec.tile[0])
@@ -145,10 +145,55 @@ def test_single_component_crest_moves_downwind_at_phase_speed(direction_deg: flo
     dphase = float(jnp.angle(coeff[1] / coeff[0]))
     # eta ~ cos(k.x - s w t): the crest moves along s k at speed w / k.
     velocity = -dphase / dt / k**2 * np.array([kx, ky])
-    wind = np.array([np.cos(np.deg2rad(direction_deg)), np.sin(np.deg2rad(direction_deg))])
     speed = np.linalg.norm(velocity)
     assert speed == pytest.approx(np.sqrt(spectra.GRAVITY / k), rel=0.01)
-    assert velocity @ wind / speed > 0.3  # travels downwind, never against the wind
+    # Which way it goes is the next test's: one lattice mode of a spread sea points anywhere within the spread.
+
+
+def _mean_travel_direction_deg(fields_t0: np.ndarray, fields_t1: np.ndarray) -> float:
+    """The realised field's mean direction of travel, from the heights alone at two close instants.
+
+    Each Fourier mode of eta at +k advances its phase by -w dt when it travels toward +k and by +w dt toward -k;
+    the power-weighted mean of those signed unit wavevectors over every mode and sea state is the mean direction.
+    """
+    n = fields_t0.shape[-1]
+    c0, c1 = np.fft.fft2(fields_t0), np.fft.fft2(fields_t1)
+    f = np.fft.fftfreq(n, 1.0 / n)
+    ky, kx = np.meshgrid(f, f, indexing="ij")
+    kmag = np.maximum(np.hypot(kx, ky), 1.0)
+    weight = np.abs(c0) ** 2 * -np.sign(np.angle(c1 * np.conj(c0)))
+    return float(np.rad2deg(np.arctan2(np.sum(weight * ky / kmag), np.sum(weight * kx / kmag))))
+
+
+@pytest.mark.parametrize("name", ["calm", "rough"])
+@pytest.mark.parametrize("direction_deg", [0.0, 37.0, 150.0, 250.0, 300.0])
+def test_the_sea_travels_toward_its_wind_direction(name: str, direction_deg: float) -> None:
+    # 64 sea states of the preset (ECKV spreading folded downwind): the estimator's scatter from the random
+    # amplitudes and the square lattice is ~1-2 deg; waves travelling upwind, or x and y swapped, miss by 70-180.
+    _, spec = _spectrum(name, seeds=64, direction_deg=direction_deg)
+    dt = 0.1  # under a tenth of the shortest period that carries energy: no phase wraps
+    heights = [np.asarray(_heights(spec, jnp.float32(t))[:, HEIGHT], np.float64) for t in (1.0, 1.0 + dt)]
+    error = (_mean_travel_direction_deg(*heights) - direction_deg + 180.0) % 360.0 - 180.0
+    assert abs(error) < 3.0
+
+
+def test_slopes_are_the_derivatives_of_the_height() -> None:
+    # Modes up to a sixteenth of the grid's wavenumbers only (the rough peak is the third), so a central
+    # difference over one cell is within (k h)^2 / 6 < 3 % of the derivative; a slope channel with its sign
+    # flipped or its axes swapped is off by its whole size.
+    _, spec = _spectrum("rough", seeds=2, direction_deg=30.0)
+    n = GRID.n
+    iy = np.abs(np.fft.fftfreq(n, 1.0 / n))[:, None]
+    ix = np.fft.rfftfreq(n, 1.0 / n)[None, :]
+    keep = jnp.asarray((iy <= n // 16) & (ix <= n // 16))
+    spec = spec._replace(h0=spec.h0 * keep, h0_neg_conj=spec.h0_neg_conj * keep)
+    channels = np.asarray(_heights(spec, jnp.float32(5.0)), np.float64)  # [b, channel, iy, ix]
+    cell = np.asarray(spec.tile, np.float64)[:, None, None] / n
+    eta = channels[:, HEIGHT]
+    for channel, axis in ((SLOPE_X, -1), (SLOPE_Y, -2)):
+        difference = (np.roll(eta, -1, axis=axis) - np.roll(eta, 1, axis=axis)) / (2.0 * cell)
+        assert np.abs(difference).max() > 0.01  # the field has slopes worth comparing
+        np.testing.assert_allclose(channels[:, channel], difference, atol=0.04 * np.abs(difference).max())
 
 
 def test_narrow_spread_slope_direction_follows_wind() -> None:
