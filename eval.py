@@ -2,6 +2,7 @@
 
     python eval.py --controller locked|pid|feedforward|pid_ff|sac --trials paper|N [--json FILE] [--weights PATH]
                    [--seed S] [--warmup S] [--duration S] [--directions LO HI] [--sensors as-built|no-offset|ideal]
+                   [--rerun FILE.rrd] [--rerun-spawn] [--trial K]
 
 `--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
 controller) and prints its Table 1 with the paper's values beside ours, then per-sea-state
@@ -13,7 +14,10 @@ waves travel, counter-clockwise from the bow; `nest_mjx.evaluation.report.QUADRA
 default as-built). `--json FILE` writes every trial, the summary and what produced them: the
 controller, the weights' path and SHA-256 (sac), sensor suite, trials, directions, seed, warm-up,
 duration, and the git commit (null outside a git work tree) and whether tracked files differed
-from it. Bad input exits with status 2 and one `eval.py: ...` line on stderr,
+from it. `--rerun FILE.rrd` records trial K (`--trial K`, default the first of the set; the
+numbers the tables print) for rerun, from the same run that scored it, and `--rerun-spawn`
+opens a rerun viewer on it (`nest_mjx.visualisation.recording`; rerun is imported only then).
+Bad input exits with status 2 and one `eval.py: ...` line on stderr,
 before anything slow is imported.
 """
 
@@ -26,9 +30,10 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 
 from nest_mjx.evaluation import report
-from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, seed
+from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
@@ -61,7 +66,7 @@ def _seconds(text: str, *, allow_zero: bool) -> float:
     return value
 
 
-def _json_path(text: str) -> str:
+def _writable_path(text: str) -> str:
     folder = os.path.dirname(os.path.abspath(text))
     if not os.path.isdir(folder):
         raise argparse.ArgumentTypeError(f"directory {folder!r} does not exist")
@@ -72,13 +77,20 @@ def _json_path(text: str) -> str:
     return text
 
 
+def _rrd_path(text: str) -> str:
+    if not text.endswith(".rrd"):
+        raise argparse.ArgumentTypeError(f"expected a FILE.rrd, got {text!r}")
+    return _writable_path(text)
+
+
 def _parser() -> OneLineParser:
     parser = OneLineParser(prog="eval.py", description=__doc__.splitlines()[0])
     parser.add_argument("--controller", required=True, choices=CONTROLLERS, help="stabiliser to evaluate")
     parser.add_argument("--weights", default=DEFAULT_WEIGHTS, metavar="PATH",
                         help="exported SAC policy for --controller sac (default: the shipped weights/stabiliser.npz)")
     parser.add_argument("--trials", type=_trials_spec, default="paper", help="'paper' (15 trials) or N per sea state")
-    parser.add_argument("--json", type=_json_path, metavar="FILE", help="also write per-trial results and the summary")
+    parser.add_argument("--json", type=_writable_path, metavar="FILE",
+                        help="also write per-trial results and the summary")
     parser.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=report.WARMUP_S, metavar="S",
                         help=f"unscored time from sensor power-on per trial, s (default {report.WARMUP_S:g})")
@@ -89,15 +101,22 @@ def _parser() -> OneLineParser:
                              "(default 0 360: the full circle)")
     parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES, default="as-built",
                         help="the simulator's sensor suite (default as-built)")
+    parser.add_argument("--rerun", type=_rrd_path, metavar="FILE.rrd", help="record one trial (--trial) for rerun")
+    parser.add_argument("--rerun-spawn", action="store_true", help="open a rerun viewer on the recorded trial")
+    parser.add_argument("--trial", type=positive_int, metavar="K",
+                        help="the trial to record, as the tables number them (default: the first)")
     return parser
 
 
 def simulator(sensors: str):
-    """The simulator with the named sensor suite (imports jax and MuJoCo)."""
+    """The simulator with the named sensor suite (imports jax and MuJoCo): the process's shared default one
+    where that is the default suite, so that its trials reuse compilations already made in the process."""
+    from nest_mjx.evaluation.trials import default_simulator
     from nest_mjx.sensors.suite import SENSOR_SUITES
     from nest_mjx.sim.simulator import SimConfig, Simulator
 
-    return Simulator(SimConfig(sensors=SENSOR_SUITES[sensors]))
+    config = SimConfig(sensors=SENSOR_SUITES[sensors])
+    return default_simulator() if config == default_simulator().config else Simulator(config)
 
 
 def _load_policy(parser: OneLineParser, path: str):
@@ -160,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--directions {directions[0]:g} {directions[1]:g}: expected LO < HI <= LO + 360")
     plan = (report.paper_plan(args.seed) if args.trials == "paper"
             else report.random_plan(args.trials, args.seed, directions))
+    recorded = _recorded_trial(parser, args, plan.trial)
     policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
     weights_sha256 = sha256_of(args.weights) if policy is not None else None
     commit, dirty = git_commit() if args.json else (None, None)  # the code as it is when the run starts
@@ -174,8 +194,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.sensors not in SENSOR_SUITES:
         parser.error(f"--sensors {args.sensors!r} is not in nest_mjx.sensors.suite.SENSOR_SUITES {tuple(SENSOR_SUITES)}")
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
+    record = {} if recorded is None else {"trajectory_of": recorded}
+    sim = simulator(args.sensors)
     results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
-                                warmup_s=args.warmup, scored_s=args.duration, sim=simulator(args.sensors), **learned)
+                                warmup_s=args.warmup, scored_s=args.duration, sim=sim, **learned, **record)
     wall_s = time.perf_counter() - start
 
     metrics, nonfinite = report.trial_metrics(results)
@@ -205,7 +227,31 @@ def main(argv: list[str] | None = None) -> int:
                    "commit": commit, "commit_dirty": dirty}
             f.write(report.to_json(records, summary, run) + "\n")
         print(f"wrote {args.json}")
+    if recorded is not None:
+        _record(args, sim, results["trajectory"], records[recorded] | {"seed": int(plan.seeds[recorded])})
     return 0
+
+
+def _recorded_trial(parser: OneLineParser, args: argparse.Namespace, numbers: Sequence[int]) -> int | None:
+    """The 0-based index of the trial to record (None: no recording), or a one-line error."""
+    if not (args.rerun or args.rerun_spawn):
+        if args.trial is not None:
+            parser.error("--trial picks the trial to record: add --rerun FILE.rrd or --rerun-spawn")
+        return None
+    number = int(numbers[0]) if args.trial is None else args.trial
+    if number not in numbers:
+        parser.error(f"--trial {number}: the chosen trials are numbered {numbers[0]}..{numbers[-1]}")
+    return int(list(numbers).index(number))
+
+
+def _record(args: argparse.Namespace, sim, trajectory, record: dict) -> None:
+    """Record the trial for rerun (the only place rerun is imported), to --rerun and/or a spawned viewer."""
+    from nest_mjx.visualisation.recording import record_trial
+
+    properties = {k: v for k, v in record.items() if v is not None} | {"warmup_s": args.warmup}
+    record_trial(sim, trajectory, path=args.rerun, spawn=args.rerun_spawn, properties=properties)
+    if args.rerun:
+        print(f"wrote {args.rerun} (trial {record['trial']})")
 
 
 if __name__ == "__main__":

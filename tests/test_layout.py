@@ -22,6 +22,9 @@ NEST_MJX_ALLOWED: dict[str, set[str]] = {
     "evaluation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "waves"},
     "uav": {"rotations", "nest", "vessel", "sensors", "sim", "waves"},
     "rendering": {"rotations", "nest", "vessel", "waves"},  # the UAV's cameras and LiDAR: scene geometry + the sea
+    # Seeing a trial: replays evaluation's trajectories (the UAV and its images will join); rerun only in here.
+    "visualisation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "evaluation", "uav", "rendering",
+                      "waves"},
 }
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from nest_mjx.sim.simulator import Simulator
 from nest_mjx.control.stabilisers import Stabiliser, baseline, observe
 from nest_mjx.evaluation.report import WARMUP_S
+from nest_mjx.evaluation.trajectory import Trajectory, trial_frame
 from waves import SeaState
 from waves.sea_state import FETCH_M
 from waves.spectra import eckv_omega_c_from_fetch
@@ -59,13 +60,16 @@ def rollout_metrics(
     warmup_steps: int,
     scored_steps: int,
     per_env_params: bool = False,
-) -> dict[str, jax.Array]:
+    trajectory: bool = False,
+    trajectory_env: int | jax.Array = 0,
+) -> dict[str, Any]:
     """Run every trial; per-trial mean tilts (rad), below-1-deg fraction, non-finite flag.
 
     Also `command_change_rms`: the rms step-to-step change of the rate command (in its
     [-1, 1] units, over both axes and the scored steps), the actuator activity that SAC's
     reward penalises and that tells a chattering controller from a smooth one.
     `params` are shared by every env, or one set per env when `per_env_params` (gain sweeps).
+    `trajectory` (static) adds `trajectory`: the `TrialFrame` of env `trajectory_env` at every step.
     """
     batch = sea.wind_speed.shape[0]
     # Sensor noise from each trial's own seed: the same for every controller and batch.
@@ -79,6 +83,7 @@ def rollout_metrics(
         command, memory = act(params, observe(sim, state), memory)
         state = sim.step(state, command)
         deck, nest = jax.vmap(sim.tilts)(state)
+        frame = trial_frame(sim, state, command, (deck, nest), trajectory_env) if trajectory else None
         bad = sums["nonfinite"] | state.nonfinite
         scored = (i >= warmup_steps) & ~bad
         add = lambda x: jnp.where(scored, x, 0.0)  # noqa: E731
@@ -90,24 +95,26 @@ def rollout_metrics(
             "last": command.platform_rate,
             "nonfinite": bad,
         }
-        return (state, memory, sums), None
+        return (state, memory, sums), frame
 
     zeros = jnp.zeros(batch, jnp.float32)
     sums = {"deck": zeros, "nest": zeros, "below": zeros, "change": zeros, "last": jnp.zeros((batch, 2), jnp.float32),
             "nonfinite": jnp.zeros(batch, bool)}
-    (_, _, sums), _ = jax.lax.scan(body, (state, memory, sums), jnp.arange(warmup_steps + scored_steps))
-    return {
+    (_, _, sums), frames = jax.lax.scan(body, (state, memory, sums), jnp.arange(warmup_steps + scored_steps))
+    out = {
         "mean_deck_tilt": sums["deck"] / scored_steps,
         "mean_nest_tilt": sums["nest"] / scored_steps,
         "below_1deg": sums["below"] / scored_steps,
         "command_change_rms": jnp.sqrt(sums["change"] / scored_steps),
         "nonfinite": sums["nonfinite"],
     }
+    return out | ({"trajectory": frames} if trajectory else {})
 
 
 #: `rollout_metrics`, compiled once per (simulator, stabiliser, horizon) and shared.
 rollout_metrics_jit = jax.jit(
-    rollout_metrics, static_argnames=("sim", "stabiliser", "warmup_steps", "scored_steps", "per_env_params")
+    rollout_metrics,
+    static_argnames=("sim", "stabiliser", "warmup_steps", "scored_steps", "per_env_params", "trajectory"),
 )
 
 
@@ -120,11 +127,13 @@ def run_trials(
     scored_s: float = 60.0,
     stabiliser: tuple[Stabiliser, Any, Any] | None = None,
     sim: Simulator | None = None,
-) -> dict[str, np.ndarray]:
+    trajectory_of: int | None = None,
+) -> dict[str, Any]:
     """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
     `sim` defaults to `default_simulator()`; another one (other sensors, say) asks a what-if.
-    Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite.
+    Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite;
+    with `trajectory_of` = i (0-based), also `trajectory`: trial i's `Trajectory` (numpy), from the same run.
     """
     sim = default_simulator() if sim is None else sim
     stabiliser, params, memory = stabiliser if stabiliser is not None else baseline(controller, sim)
@@ -132,11 +141,18 @@ def run_trials(
     n = len(seeds)
     chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK)
     padded = np.arange(-(-n // chunk) * chunk) % n  # whole chunks, one compiled shape
-    outs = []
+    outs, recorded = [], {}
     for start in range(0, padded.size, chunk):
         idx = padded[start : start + chunk]
         sea = sea_states(np.asarray(wind_speed)[idx], np.asarray(wind_direction_deg)[idx], np.asarray(seeds)[idx])
-        out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt))
+        # Always traced with a trajectory (one env's few floats a step), so that a recorded and an
+        # unrecorded evaluation of the same shape share one compilation.
+        out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt),
+                                  trajectory=True, trajectory_env=(trajectory_of or 0) % chunk)
+        frames = out.pop("trajectory")
+        if trajectory_of is not None and start <= trajectory_of < start + chunk:
+            one_sea = jax.tree.map(lambda x: x[trajectory_of - start], sea)
+            recorded["trajectory"] = jax.device_get(Trajectory(frames, one_sea, dt))
         outs.append(jax.device_get(out))
     out = {k: np.concatenate([o[k] for o in outs])[:n] for k in outs[0]}
     nonfinite = np.asarray(out["nonfinite"])
@@ -146,7 +162,7 @@ def run_trials(
         "mean_nest_tilt_deg": nan_if_bad(np.degrees(out["mean_nest_tilt"])),
         "below_1deg_pct": nan_if_bad(100.0 * out["below_1deg"]),
         "nonfinite": nonfinite,
-    }
+    } | recorded
 
 
 __all__ = [

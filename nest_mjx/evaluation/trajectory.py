@@ -1,0 +1,59 @@
+"""One trial's per-step record, taken inside the scan that scores it (what a recording or a figure replays).
+
+`rollout_metrics(..., trajectory=True)` stacks one `TrialFrame` per control step of the
+env at `trajectory_env`, so a recording shows the very run whose metrics were printed,
+never a second visual-only simulation. A frame is a few dozen floats: the pose of every
+body is MuJoCo's `qpos` (hull and top-plate free joints, leg hinges and slides), the rest
+is what the time series plot. The wave field is not stored: `sea` and the wrapped wave
+time rebuild it exactly with `waves.field_at`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from nest_mjx.sim.low_level import Command
+from nest_mjx.sim.simulator import SimState, Simulator
+from waves import SeaState
+
+
+class TrialFrame(NamedTuple):
+    """One env after one control step (a leading step axis once stacked by the scan)."""
+
+    wave_time: jax.Array  # () s, the simulator's wave clock (wrapped into the field's repeat period)
+    qpos: jax.Array  # (nq,) MuJoCo generalised positions: free joints as pos + wxyz quaternion
+    leg_lengths: jax.Array  # (3,) m, the slide encoders
+    actions: jax.Array  # (2,) the stabiliser's roll-rate, pitch-rate commands in [-1, 1]
+    thrust: jax.Array  # (4,) N, the position hold's thruster commands (bow, stern, port, starboard)
+    deck_tilt: jax.Array  # () rad, ground truth
+    nest_tilt: jax.Array  # () rad, ground truth
+
+
+class Trajectory(NamedTuple):
+    """A whole trial: `frames` stacked over its control steps and the env's sea state (scalar leaves)."""
+
+    frames: TrialFrame
+    sea: SeaState
+    control_dt: float
+
+
+def trial_frame(sim: Simulator, state: SimState, command: Command, tilts: tuple[jax.Array, jax.Array],
+                env: jax.Array) -> TrialFrame:
+    """The frame of batched env `env` after a step: `state` and `command` batched, `tilts` the step's (deck, nest)."""
+    pick = lambda x: jnp.take(x, env, axis=0)  # noqa: E731
+    data = jax.tree.map(pick, state.data)
+    return TrialFrame(
+        wave_time=pick(state.time),
+        qpos=data.qpos,
+        leg_lengths=sim.layout.leg_lengths(data),
+        actions=pick(command.platform_rate),
+        thrust=data.ctrl[: data.ctrl.shape[0] - sim.layout.slide_qpos.size],  # ctrl = (thrusts, leg targets)
+        deck_tilt=pick(tilts[0]),
+        nest_tilt=pick(tilts[1]),
+    )
+
+
+__all__ = ["TrialFrame", "Trajectory", "trial_frame"]

@@ -1,0 +1,148 @@
+"""A rerun recording of one trial, replayed from the trajectory that the trial's own scoring run recorded.
+
+On the `sim_time` timeline (s from sensor power-on), at the control rate unless said:
+- `/model/nest_usv/...`: the vessel's MJCF (hull mesh, legs, top plate, pad), logged by
+  `rerun.mjcf`; every joint is animated by `Transform3D`s computed from the trial's qpos,
+  one entity per joint under `/transforms/<joint>`;
+- `/sea`: the sea patch around the vessel (`sea_mesh`, `SeaPatch.rate_hz`): static triangles,
+  per-frame vertices and normals;
+- `/wind`: the wind as a static arrow (a trial's wind is steady);
+- `/series/tilt/{deck,nest}` (deg), `/series/legs` (m), `/series/actions` (rate commands in
+  [-1, 1]), `/series/thrust` (N).
+The recording's `trial` property holds the conditions and the metrics printed for it.
+
+Extension point for the UAV: a quadrotor that joins the vessel's MJCF is logged and
+animated with no change here (every body comes from the model, every joint from qpos); what
+else it brings (its trajectory, the RGB / thermal / LiDAR images the policy saw) is one more
+function `part(rec, replay)` appended to `PARTS`, and one more view in `blueprint`.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from typing import Callable, NamedTuple
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+from rerun.mjcf import MjcfTree
+
+from nest_mjx.evaluation.trajectory import Trajectory
+from nest_mjx.sim.simulator import Simulator
+from nest_mjx.vessel.mjcf import THRUSTERS, vessel_spec
+from nest_mjx.visualisation.sea_mesh import SeaPatch, sea_frames
+
+TIMELINE = "sim_time"
+MODEL = "model"
+WIND_ARROW_M_PER_MS = 0.5  # arrow length per m/s of wind
+SERIES = {  # entity -> (view title, line names)
+    "series/tilt/deck": ("tilt (deg)", ["deck"]),
+    "series/tilt/nest": ("tilt (deg)", ["Nest"]),
+    "series/legs": ("leg lengths (m)", ["leg 1", "leg 2", "leg 3"]),
+    "series/actions": ("rate commands", ["roll rate", "pitch rate"]),
+    "series/thrust": ("thrusters (N)", [name.removeprefix("thruster_") for name in THRUSTERS]),
+}
+
+
+class Replay(NamedTuple):
+    """What every part of a recording reads: the simulator that ran the trial, its trajectory, the model tree."""
+
+    sim: Simulator
+    trajectory: Trajectory
+    tree: MjcfTree
+    patch: SeaPatch
+
+    def times(self, steps: np.ndarray | None = None) -> rr.TimeColumn:
+        """The `sim_time` column of the given control steps (all by default): the end of each step."""
+        count = self.trajectory.frames.wave_time.shape[0]
+        steps = np.arange(count) if steps is None else steps
+        return rr.TimeColumn(TIMELINE, duration=(steps + 1) * self.trajectory.control_dt)
+
+
+def log_model(rec: rr.RecordingStream, replay: Replay) -> None:
+    """The MJCF model (static), then every joint's transform at every step from qpos."""
+    replay.tree.log_to_recording(rec)
+    model, qpos = replay.sim.model, np.asarray(replay.trajectory.frames.qpos, np.float64)
+    for joint in replay.tree.joints():
+        adr = int(model.jnt_qposadr[model.joint(joint.name).id])
+        columns = joint.compute_transform_columns(qpos[:, adr : adr + joint.num_values], clamp=False)
+        rec.send_columns(f"transforms/{joint.name}", indexes=[replay.times()], columns=columns)
+
+
+def log_sea(rec: rr.RecordingStream, replay: Replay) -> None:
+    """The sea patch: static triangles and colour, vertices and normals per sea frame."""
+    sea = sea_frames(replay.sim.config.grid, replay.sim.layout, replay.trajectory, replay.patch)
+    frames, count = sea.vertices.shape[:2]
+    rec.log("sea", rr.Mesh3D.from_fields(triangle_indices=sea.triangles, albedo_factor=(40, 110, 170, 200)),
+            rr.CoordinateFrame("world"), static=True)
+    columns = rr.Mesh3D.columns(vertex_positions=sea.vertices.reshape(-1, 3),
+                                vertex_normals=sea.normals.reshape(-1, 3))
+    rec.send_columns("sea", indexes=[replay.times(sea.steps)], columns=columns.partition([count] * frames))
+
+
+def log_wind(rec: rr.RecordingStream, replay: Replay) -> None:
+    """The wind (where it blows toward, its speed) as an arrow centred 2.5 m above the design position."""
+    speed, direction = float(replay.trajectory.sea.wind_speed), float(replay.trajectory.sea.wind_direction)
+    vector = WIND_ARROW_M_PER_MS * speed * np.array([np.cos(direction), np.sin(direction), 0.0])
+    rec.log("wind", rr.Arrows3D(origins=[np.array([0.0, 0.0, 2.5]) - vector / 2], vectors=[vector],
+                                labels=[f"wind {speed:.1f} m/s"], colors=[(230, 230, 240)]),
+            rr.CoordinateFrame("world"), static=True)
+
+
+def log_series(rec: rr.RecordingStream, replay: Replay) -> None:
+    """Deck and Nest tilt, leg lengths, actions and thruster commands, one row per control step."""
+    f = replay.trajectory.frames
+    values = {"series/tilt/deck": np.degrees(f.deck_tilt)[:, None], "series/tilt/nest": np.degrees(f.nest_tilt)[:, None],
+              "series/legs": f.leg_lengths, "series/actions": f.actions, "series/thrust": f.thrust}
+    for entity, (_, names) in SERIES.items():
+        rec.log(entity, rr.SeriesLines(names=names), static=True)
+        rec.send_columns(entity, indexes=[replay.times()], columns=rr.Scalars.columns(scalars=values[entity]))
+
+
+Part = Callable[[rr.RecordingStream, Replay], None]
+PARTS: tuple[Part, ...] = (log_model, log_sea, log_wind, log_series)
+
+
+def blueprint(tree: MjcfTree) -> rrb.Blueprint:
+    """3D scene (the MJCF's flat ground plane hidden under the sea) beside the time series, one view per title."""
+    hidden = [f"- {path}" for path in tree.get_visual_geometry_paths("world")]
+    titles = dict.fromkeys(title for title, _ in SERIES.values())
+    plots = [rrb.TimeSeriesView(name=title, contents=[f"+ /{e}" for e, (t, _) in SERIES.items() if t == title])
+             for title in titles]
+    scene = rrb.Spatial3DView(name="trial", origin="/", contents=["+ /**", "- /series/**", *hidden])
+    return rrb.Blueprint(rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]),
+                         rrb.TimePanel(timeline=TIMELINE), collapse_panels=True)
+
+
+def _model_tree(sim: Simulator) -> MjcfTree:
+    """The simulator's MJCF as rerun's model tree (rerun reads MJCF from a file: a temporary one)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = os.path.join(folder, "nest_usv.xml")
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(vessel_spec(sim.config.vessel).to_xml())
+        return MjcfTree.from_file_path(path, MODEL)
+
+
+def record_trial(sim: Simulator, trajectory: Trajectory, *, path: str | None = None, spawn: bool = False,
+                 properties: dict[str, object] | None = None, patch: SeaPatch = SeaPatch()) -> None:
+    """Record one trial to `path` (.rrd) and/or a spawned viewer; `properties` become the recording's `trial`."""
+    if path is None and not spawn:
+        raise ValueError("record_trial needs a path, spawn=True or both")
+    replay = Replay(sim, trajectory, _model_tree(sim), patch)
+    rec = rr.RecordingStream("nest_mjx_trial")
+    if spawn:
+        rec.spawn(connect=False)
+    sinks = ([rr.FileSink(path)] if path is not None else []) + ([rr.GrpcSink()] if spawn else [])
+    rec.set_sinks(*sinks, default_blueprint=blueprint(replay.tree))
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    if properties:
+        rec.send_property("trial", rr.AnyValues(**properties))
+    for part in PARTS:
+        part(rec, replay)
+    rec.flush()
+    rec.disconnect()
+
+
+__all__ = ["PARTS", "Part", "Replay", "SERIES", "TIMELINE", "blueprint", "log_model", "log_sea", "log_series",
+           "log_wind", "record_trial"]
