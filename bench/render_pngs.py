@@ -42,7 +42,7 @@ def cases(config: RenderConfig) -> list[tuple[str, tuple[jax.Array, jax.Array], 
         ("occluded", HIGH, _only(occluder=[[0.3, 0.7, 0.3]] * 3)),
         ("glare / fog", HIGH, _only(contrast=[0.35] * 3)),
         ("dropped", HIGH, _only(dropped=[True] * 3)),
-        ("'degraded' draw", HIGH, draw_degradation(RENDER_SUITES["degraded"], jax.random.PRNGKey(5))),
+        ("'degraded' draw", HIGH, draw_degradation(RENDER_SUITES["degraded"], jax.random.PRNGKey(8))),
     ]
 
 

@@ -111,11 +111,15 @@ def test_lidar_range_to_a_level_pad_below_is_the_geometry(scene, sea):
     np.testing.assert_allclose(np.asarray(obs.lidar)[rings], expected, atol=5 * 0.02)  # nominal 2 cm noise
 
 
+def _sim_field(sea):
+    """The simulator's own 64 x 64 FFT field of the test sea."""
+    return jax.jit(field_at, static_argnums=0)(CONFIG.wave_grid, jax.tree.map(lambda x: x[None], sea.spectrum), sea.t)
+
+
 def _exact_surface(sea, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Height and slopes at world points from the simulator's own FFT nodes, by a full-plane trigonometric sum."""
+    """Height and slopes at world points from the simulator's FFT nodes, by a full-plane trigonometric sum (float64)."""
     grid = CONFIG.wave_grid
-    spectrum = jax.tree.map(lambda x: x[None], sea.spectrum)
-    nodes = np.asarray(field_at(grid, spectrum, sea.t).channels[0, 0], np.float64)
+    nodes = np.asarray(_sim_field(sea).channels[0, 0], np.float64)
     n, tile = grid.n, float(sea.spectrum.tile)
     coeff = np.fft.fft2(nodes) / n**2  # [my, mx], full plane
     m = np.fft.fftfreq(n, 1.0 / n)
@@ -140,7 +144,7 @@ def test_rays_meet_the_sea_on_the_mode_sum_surface_with_its_slopes(sea, truth):
     normal = np.asarray(surface.normal)[on_sea]
     slope_rendered = -normal[:, :2] / normal[:, 2:]
     error = np.sqrt(np.mean((slope_rendered - slope) ** 2))
-    bilinear = np.asarray(sample_surface(field_at(CONFIG.wave_grid, jax.tree.map(lambda x: x[None], sea.spectrum), sea.t), hit[None])[1][0])
+    bilinear = np.asarray(jax.jit(sample_surface)(_sim_field(sea), hit[None])[1][0])
     error_64 = np.sqrt(np.mean((-bilinear[:, :2] / bilinear[:, 2:] - slope) ** 2))
     rms = np.sqrt(np.mean(slope**2))
     assert error < 0.1 * rms and error < 0.5 * error_64, (error, error_64, rms)
@@ -169,15 +173,14 @@ def test_a_dropped_modality_is_blank_with_its_mask_bit_off(scene, sea, frame):
     assert np.all(np.asarray(obs.thermal) == 0.0)
     np.testing.assert_array_equal(obs.mask, [1.0, 0.0, 1.0])
     np.testing.assert_array_equal(obs.rgb, frame.rgb)
-    assert np.asarray(draw_degradation(RENDER_SUITES["no-lidar"], jax.random.PRNGKey(0)).dropped).tolist() == [False, False, True]
 
 
 def test_fog_and_occlusion_spoil_the_image_where_drawn(scene, sea, frame):
-    fog = no_degradation()._replace(contrast=jnp.full(3, 0.3))
+    fog = no_degradation()._replace(contrast=jnp.full(3, 0.3, jnp.float32))
     fogged = render(CONFIG, scene, sea, *OFF_CENTRE, fog, jax.random.PRNGKey(0))
     assert np.std(fogged.rgb) < 0.45 * np.std(frame.rgb)
     assert np.sum(fogged.lidar > 0) < 0.8 * np.sum(frame.lidar > 0)
-    blob = no_degradation()._replace(occluder=jnp.tile(jnp.array([0.5, 0.5, 0.2]), (3, 1)))
+    blob = no_degradation()._replace(occluder=jnp.tile(jnp.array([0.5, 0.5, 0.2], jnp.float32), (3, 1)))
     occluded = render(CONFIG, scene, sea, *OFF_CENTRE, blob, jax.random.PRNGKey(0))
     assert abs(float(np.mean(occluded.rgb[28:36, 28:36])) - 0.08) < 0.03
     assert np.all(np.asarray(occluded.lidar)[7:9, 30:34] == 0.0)
@@ -185,7 +188,9 @@ def test_fog_and_occlusion_spoil_the_image_where_drawn(scene, sea, frame):
 
 def test_degradations_are_drawn_at_the_suite_rates():
     suite = RENDER_SUITES["degraded"]
-    draws = jax.jit(jax.vmap(lambda k: draw_degradation(suite, k)))(jax.random.split(jax.random.PRNGKey(0), 4000))
+    both = jax.jit(jax.vmap(lambda k: (draw_degradation(suite, k), draw_degradation(RENDER_SUITES["no-lidar"], k))))
+    draws, no_lidar = both(jax.random.split(jax.random.PRNGKey(0), 4000))
+    assert np.all(no_lidar.dropped[:, 2]) and not np.any(no_lidar.dropped[:, :2])  # unsimulated = always dropped
     np.testing.assert_allclose(np.mean(draws.dropped, axis=0), suite.rgb.p_dropped, atol=0.02)
     np.testing.assert_allclose(np.mean(draws.contrast < 1.0, axis=0), suite.rgb.p_fogged, atol=0.025)
     np.testing.assert_allclose(np.mean(draws.occluder[:, :, 2] > 0.0, axis=0), suite.rgb.p_occluded, atol=0.025)

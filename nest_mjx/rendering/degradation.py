@@ -94,25 +94,25 @@ def no_degradation() -> Degradation:
 
 def draw_degradation(suite: RenderSuite, key: jax.Array) -> Degradation:
     """Draw one episode's degradations, independently per modality; unsimulated modalities are dropped."""
+    u = jax.random.uniform(key, (len(MODALITIES), 8))  # per modality: 4 flags, radius, centre (2), contrast
     rows = []
-    for faults, k in zip(suite.faults(), jax.random.split(key, len(MODALITIES))):
+    for faults, (*flags, radius, row, col, contrast) in zip(suite.faults(), u):
         if faults is None:
-            rows.append((jnp.array(True), jnp.array(1.0), jnp.zeros(3), jnp.array(1.0)))
+            rows.append((True, 1.0, jnp.zeros(3), 1.0))
             continue
-        k_flags, k_place, k_radius, k_contrast = jax.random.split(k, 4)
-        noisy, occluded, fogged, dropped = jax.random.uniform(k_flags, (4,)) < jnp.array(
-            [faults.p_noisy, faults.p_occluded, faults.p_fogged, faults.p_dropped]
-        )
-        radius = jax.random.uniform(k_radius, (), minval=faults.occluder_radius[0], maxval=faults.occluder_radius[1])
-        centre = jax.random.uniform(k_place, (2,), minval=0.15, maxval=0.85)
-        contrast = jax.random.uniform(k_contrast, (), minval=faults.fog_contrast[0], maxval=faults.fog_contrast[1])
+        chances = (faults.p_noisy, faults.p_occluded, faults.p_fogged, faults.p_dropped)
+        noisy, occluded, fogged, dropped = (flag < p for flag, p in zip(flags, chances))
+        lo, hi = faults.occluder_radius
+        fog_lo, fog_hi = faults.fog_contrast
+        centre = 0.15 + 0.7 * jnp.stack([row, col])
         rows.append((
             dropped,
             jnp.where(noisy, faults.noisy_gain, 1.0),
-            jnp.concatenate([centre, jnp.where(occluded, radius, 0.0)[None]]),
-            jnp.where(fogged, contrast, 1.0),
+            jnp.concatenate([centre, jnp.where(occluded, lo + (hi - lo) * radius, 0.0)[None]]),
+            jnp.where(fogged, fog_lo + (fog_hi - fog_lo) * contrast, 1.0),
         ))
-    return Degradation(*(jnp.stack([row[field] for row in rows]) for field in range(4)))
+    dtypes = (jnp.bool_, jnp.float32, jnp.float32, jnp.float32)  # strong types: one jit cache entry for every draw
+    return Degradation(*(jnp.stack([jnp.asarray(row[f]) for row in rows]).astype(dtypes[f]) for f in range(4)))
 
 
 def _occluder_weight(shape: tuple[int, int], occluder: jax.Array) -> jax.Array:

@@ -35,7 +35,7 @@ def demo_sea(
     grid: WaveGrid, name: str = "moderate", direction_deg: float = 30.0, seed: int = 0, t: float = 12.0
 ) -> Sea:
     """One preset sea state on `grid` at time t, unbatched for `render_all`."""
-    spectrum = make_spectrum(grid, preset(name, direction_deg, jax.random.PRNGKey(seed)))
+    spectrum = jax.jit(make_spectrum, static_argnums=0)(grid, preset(name, direction_deg, jax.random.PRNGKey(seed)))
     return Sea(spectrum=jax.tree.map(lambda x: x[0], spectrum), t=jnp.float32(t))
 
 

@@ -71,7 +71,8 @@ class Sea(NamedTuple):
     t: jax.Array  # () s
 
 
-def _patch(config: RenderConfig, sea: Sea, uav_pos: jax.Array) -> SeaPatch:
+def patch_under(config: RenderConfig, sea: Sea, uav_pos: jax.Array) -> SeaPatch:
+    """The sea patch every sensor's rays are cast against, centred under the UAV."""
     reach = config.max_tan * jnp.maximum(uav_pos[2], 0.5)
     return sea_patch(config.wave_grid, sea.spectrum, sea.t, uav_pos[:2], reach, config.sea_nodes)
 
@@ -93,7 +94,7 @@ def surfaces(
         return (None, None, None)
     dirs = jnp.concatenate([d for d, _ in chosen])
     angles = jnp.concatenate([jnp.full(d.shape[0], a, jnp.float32) for d, a in chosen])
-    surface = cast(config.geometry, scene, _patch(config, sea, uav_pos), uav_pos, dirs, angles)
+    surface = cast(config.geometry, scene, patch_under(config, sea, uav_pos), uav_pos, dirs, angles)
     out, start = [], 0
     for (d, _), faults in zip(rays, config.suite.faults()):
         if faults is None:
@@ -142,4 +143,4 @@ def render_all(
     return Observation(rgb=rgb, thermal=thermal, lidar=lidar, mask=(simulated & ~degradation.dropped).astype(jnp.float32))
 
 
-__all__ = ["LIDAR_BEAM_RAD", "Observation", "RenderConfig", "Sea", "render_all", "surfaces"]
+__all__ = ["LIDAR_BEAM_RAD", "Observation", "RenderConfig", "Sea", "patch_under", "render_all", "surfaces"]
