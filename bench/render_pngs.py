@@ -71,11 +71,11 @@ def main() -> None:
     styles = {
         "rgb": dict(),
         "thermal": dict(cmap="inferno", vmin=0.0, vmax=1.0),
-        "lidar": dict(cmap="viridis", vmin=0.0, vmax=config.lidar.max_range / 2),
+        "lidar": dict(cmap="viridis", vmin=0.0, vmax=16.0),  # the task's farthest sea returns, 12 m up
     }
     for index, (name, style) in enumerate(styles.items()):
         wide = name == "lidar"
-        fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 1.3 if wide else 2.8), constrained_layout=True)
+        fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 1.7 if wide else 2.8), constrained_layout=True)
         for ax, (title, draw, obs) in zip(axes, panels):
             image = getattr(obs, name)
             shown = ax.imshow(jax.device_get(image), interpolation="nearest", aspect="auto" if wide else "equal", **style)
@@ -83,7 +83,8 @@ def main() -> None:
             ax.set_xticks([])
             ax.set_yticks([])
         if name != "rgb":
-            label = "range (m), 0 = no return" if wide else f"apparent T over {config.thermal_look.span_c} deg C"
+            lo, hi = config.thermal_look.span_c
+            label = "range m (0: none)" if wide else f"T {lo:g}..{hi:g} C"
             fig.colorbar(shown, ax=axes, shrink=0.8, label=label)
         fig.savefig(args.out / f"{name}.png", dpi=110)
         plt.close(fig)

@@ -18,6 +18,7 @@ from nest_mjx.rendering import (
     render_all,
     surfaces,
 )
+from nest_mjx.rendering.camera import lidar_rays
 from nest_mjx.rendering.demo import demo_sea, design_scene
 from nest_mjx.rendering.geometry import HULL, PAD, SEA
 from nest_mjx.rendering.thermal import to_display
@@ -55,7 +56,7 @@ def truth(scene, sea):
 def test_renders_are_deterministic_for_a_seed(scene, sea, frame):
     again = render(CONFIG, scene, sea, *OFF_CENTRE, no_degradation(), jax.random.PRNGKey(0))
     other = render(CONFIG, scene, sea, *OFF_CENTRE, no_degradation(), jax.random.PRNGKey(1))
-    for a, b, c in zip(frame, again, other):
+    for a, b in zip(frame, again):
         np.testing.assert_array_equal(a, b)
     assert not np.array_equal(frame.rgb, other.rgb) and not np.array_equal(frame.lidar, other.lidar)
 
@@ -68,7 +69,7 @@ def _centroid(weight: np.ndarray) -> np.ndarray:
 
 def test_the_pad_centre_projects_where_the_pinhole_geometry_says(scene, frame, truth):
     pos, yaw = OFF_CENTRE
-    for spec, (surface, _), image in ((CONFIG.rgb, truth[0], frame.rgb), (CONFIG.thermal, truth[1], frame.thermal)):
+    for spec, (surface, _) in ((CONFIG.rgb, truth[0]), (CONFIG.thermal, truth[1])):
         expected = np.asarray(project(spec, pos, yaw, scene.pad_pos))
         assert 8 < expected.min() and expected.max() < spec.size - 8  # well inside, off the centre
         on_pad = np.asarray(surface.material == PAD).reshape(spec.size, spec.size)
@@ -84,8 +85,6 @@ def test_the_pad_centre_projects_where_the_pinhole_geometry_says(scene, frame, t
 
 def test_the_lidar_return_nearest_the_pad_centre_is_at_its_scan_pixel(scene, frame):
     pos, yaw = OFF_CENTRE
-    from nest_mjx.rendering.camera import lidar_rays
-
     points = np.asarray(pos) + np.asarray(frame.lidar).reshape(-1, 1) * np.asarray(lidar_rays(CONFIG.lidar, yaw))
     dist = np.where(np.asarray(frame.lidar).ravel() > 0, np.linalg.norm(points - np.asarray(scene.pad_pos), axis=-1), np.inf)
     row, col = divmod(int(np.argmin(dist)), CONFIG.lidar.azimuths)
@@ -205,3 +204,14 @@ def test_the_hull_render_geometry_spans_the_hull():
     bounds = -planes[:, :6, 3].reshape(-1, 3, 2)[..., 1], planes[:, :6, 3].reshape(-1, 3, 2)[..., 0]
     np.testing.assert_allclose(bounds[1][:2].max(axis=0)[1] - bounds[0][:2].min(axis=0)[1], hull.beam_overall, atol=1e-5)
     np.testing.assert_allclose(bounds[1][0, 0] - bounds[0][0, 0], hull.length, atol=1e-3)
+
+
+def test_a_vmapped_batch_renders_each_env_as_alone(scene, sea, frame):
+    pos, yaw = OFF_CENTRE
+    two = lambda x: jnp.stack([x, x])  # noqa: E731
+    batch = list(jax.tree.map(two, (scene, sea, pos, yaw, no_degradation(), jax.random.PRNGKey(0))))
+    batch[2] = batch[2].at[1].add(jnp.array([0.5, 0.0, 1.0]))
+    obs = jax.jit(jax.vmap(lambda *a: render_all(CONFIG, *a)))(*batch)
+    for batched, alone in zip(obs, frame):
+        np.testing.assert_allclose(batched[0], alone, atol=1e-5)
+    assert not np.allclose(obs.rgb[1], frame.rgb)
