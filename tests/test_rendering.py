@@ -21,6 +21,7 @@ from nest_mjx.rendering import (
 from nest_mjx.rendering.camera import lidar_rays
 from nest_mjx.rendering.demo import demo_sea, design_scene
 from nest_mjx.rendering.geometry import HULL, PAD, SEA
+from nest_mjx.rendering.surface import sun_direction
 from nest_mjx.rendering.thermal import to_display
 from waves import field_at, sample_surface
 
@@ -215,3 +216,15 @@ def test_a_vmapped_batch_renders_each_env_as_alone(scene, sea, frame):
     for batched, alone in zip(obs, frame):
         np.testing.assert_allclose(batched[0], alone, atol=1e-5)
     assert not np.allclose(obs.rgb[1], frame.rgb)
+
+
+def test_sun_glint_lies_at_the_mirror_image_of_the_sun(scene):
+    calm = demo_sea(CONFIG.wave_grid, "calm", seed=4)
+    pos, yaw = jnp.array([40.0, 30.0, 10.0]), jnp.float32(np.radians(CONFIG.sun_azimuth_deg))  # open sea, nose sunward
+    obs = render(CONFIG, scene, calm, pos, yaw, no_degradation(), jax.random.PRNGKey(0))
+    sun = sun_direction(CONFIG.sun_elevation_deg, CONFIG.sun_azimuth_deg)
+    expected = np.asarray(project(CONFIG.rgb, pos, yaw, pos + 10.0 * sun * jnp.array([1.0, 1.0, -1.0])))
+    luminance = np.asarray(obs.rgb).mean(axis=-1)
+    glint = np.maximum(luminance - np.median(luminance) - 0.1, 0.0)
+    assert luminance.max() > np.median(luminance) + 0.25
+    np.testing.assert_allclose(_centroid(glint), expected, atol=2.5)  # the lobe is cut by the image's top edge
