@@ -20,7 +20,7 @@ from nest_mjx.rendering import (
 )
 from nest_mjx.rendering.camera import lidar_rays
 from nest_mjx.rendering.demo import demo_sea, design_scene
-from nest_mjx.rendering.geometry import HULL, PAD, SEA
+from nest_mjx.rendering.geometry import HULL, PAD, SEA, cast_solids
 from nest_mjx.rendering.surface import sun_direction
 from nest_mjx.rendering.thermal import to_display
 from waves import field_at, sample_surface
@@ -228,3 +228,16 @@ def test_sun_glint_lies_at_the_mirror_image_of_the_sun(scene):
     glint = np.maximum(luminance - np.median(luminance) - 0.1, 0.0)
     assert luminance.max() > np.median(luminance) + 0.25
     np.testing.assert_allclose(_centroid(glint), expected, atol=2.5)  # the lobe is cut by the image's top edge
+
+
+def test_rays_straight_down_meet_the_deck_and_the_pad_at_their_heights():
+    level = design_scene(CONFIG.geometry)
+    deck = float(level.hull_pos[2]) + CONFIG.geometry.vessel.deck_z
+    hull_y = 0.5 * CONFIG.geometry.vessel.hull.hull_spacing
+    origins = np.array([[0.0, 0.0, 6.0], [1.0, hull_y, 6.0], [-1.0, -hull_y - 0.3, 6.0]], np.float32)  # pad, hull, hull edge
+    down = jnp.array([[0.0, 0.0, -1.0]])
+    hits = [cast_solids(CONFIG.geometry, level, jnp.asarray(o), down) for o in origins]
+    np.testing.assert_allclose([float(h.t[0]) for h in hits], [6.0 - float(level.pad_pos[2]), 6.0 - deck, 6.0 - deck], atol=1e-5)
+    assert [int(h.material[0]) for h in hits] == [PAD, HULL, HULL]
+    for h in hits:
+        np.testing.assert_allclose(h.normal[0], [0.0, 0.0, 1.0], atol=1e-6)

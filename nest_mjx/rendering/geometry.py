@@ -118,12 +118,11 @@ def _polytopes(planes: jax.Array, origin: jax.Array, dirs: jax.Array) -> tuple[j
     denom = dirs @ n.reshape(-1, 3).T  # (P, Q*K)
     denom = denom.reshape(dirs.shape[0], *d.shape)
     gap = d - jnp.einsum("qkc,c->qk", n, origin)  # >= 0 inside the half-space
-    safe = jnp.where(jnp.abs(denom) < 1e-9, 1e-9, denom)
-    t_plane = gap / safe
-    entering = denom < 0.0
-    t_in = jnp.where(entering, t_plane, -jnp.inf)
-    t_out = jnp.where(denom > 0.0, t_plane, jnp.inf)
-    parallel_outside = (jnp.abs(denom) < 1e-9) & (gap < 0.0)
+    parallel = jnp.abs(denom) < 1e-9  # such a plane never binds, unless the ray runs outside it
+    t_plane = gap / jnp.where(parallel, 1.0, denom)
+    t_in = jnp.where(~parallel & (denom < 0.0), t_plane, -jnp.inf)
+    t_out = jnp.where(~parallel & (denom > 0.0), t_plane, jnp.inf)
+    parallel_outside = parallel & (gap < 0.0)
     t_enter = jnp.max(t_in, axis=-1)
     t_exit = jnp.min(t_out, axis=-1)
     hit = (t_enter <= t_exit) & (t_enter > 0.0) & ~jnp.any(parallel_outside, axis=-1)
