@@ -43,8 +43,9 @@ class WaveGrid:
     """Static settings of the FFT tile and of the spectrum it is filled from.
 
     Defaults: 64 x 64 cells over 3 peak wavelengths, at least 4 lengths of the 5 m
-    hull (rough: 98 m tile, 1.5 m cells; moderate: 44 m, 0.7 m; calm: 20 m, 0.31 m),
-    ECKV spectrum with ECKV spreading folded downwind, linear (non-choppy) waves.
+    hull (the presets' fetch-limited seas, `python bench/sea_facts.py`: rough 69.7 m tile,
+    1.09 m cells; moderate 37.6 m, 0.59 m; calm 20.0 m, 0.31 m), ECKV spectrum with ECKV
+    spreading folded downwind, linear (non-choppy) waves.
     """
 
     n: int = 64

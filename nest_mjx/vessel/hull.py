@@ -53,9 +53,11 @@ class HullParams:
       stern_exponent 4.0     b(x) = b0 sqrt(1 - xi^4) aft: full and rounded
     Size: the paper does not give its USV's. A boat that carries a ~1 m landing pad, its
     drone and a day of batteries offshore is a 4-6 m survey catamaran, and the size is
-    what the paper's deck tilt pins down (bench/calibrate_deck.py): a 2 m hull contours
-    the calm sea's 3.6 m waves (locked deck 2.1 deg against the paper's 0.62), a 6 m one
-    smooths them too much (0.39 deg); 5 m, with the depth decay of wave pressure and
+    what the paper's deck tilt pins down (a fit, not a validation; `python
+    bench/calibrate_deck.py --record ...`, bench/results/calibration/deck.json): a 2 m
+    hull contours the calm sea's 3.6 m waves and a 6 m one smooths them (a 2 m hull's
+    locked deck tilts 1.69 deg in calm seas against the paper's 0.62, a 6 m one's 0.36
+    deg); 5 m, with the depth decay of wave pressure and
     fetch-limited seas (README, "Calibration"), lands all three sea states within
     +-25 %. Every dimension is the earlier 2 m design times 2.5 under Froude scaling
     (lengths x 2.5, masses x 2.5^3, periods x sqrt(2.5)), so the hydrostatic shape, the

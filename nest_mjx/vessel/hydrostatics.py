@@ -28,9 +28,11 @@ holds `xfrc_applied` over its four stages and is unstable the same way (28 deg
 after 12 s).
 
 Left out, deliberately (all matter more for big ships than for a 5 m catamaran whose
-natural periods, ~1 s, are well below the wave periods, 1.5-4.6 s, but they are real):
+natural periods, ~1 s, are below the presets' peak periods, 1.51-3.86 s
+(`python bench/sea_facts.py`), but they are real):
   * added mass (the hull accelerates water too; heave/roll/pitch periods here are those
-    of the dry mass, so they come out shorter than a tank test would give),
+    of the dry mass, so they come out shorter than a tank test would give: by 29 % in
+    heave and 32 % in roll against a Lewis-form strip estimate, docs/hull_reference.md),
   * radiation damping (waves made by the hull's own motion; only lumped into the
     linear damping coefficients),
   * diffraction and all dynamic pressure beyond linear Froude-Krylov (the hull does

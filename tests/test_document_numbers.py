@@ -1,0 +1,223 @@
+"""Numbers that cannot drift: what README.md, BENCHMARKS.md, docs/ and the docstrings quote of what the code computes.
+
+Each quoted number is parsed out of the text and compared at the precision it is printed with:
+  * cheap ones are recomputed here (`bench/sea_facts.py`: the tile table, Hs and peak period per preset, the
+    hull's hydrostatics and dry natural periods; `bench/hull_reference.py`'s strip/Haskind reference);
+  * expensive ones (the calibration's deck tilts, the simulator's free decay) are checked against the committed
+    record the named script wrote, and the record against the code: its `config_fingerprint` must be the
+    fingerprint of the current settings, so changing the hull, the damping, the waves or the warm-up without
+    re-running the script fails here.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+
+import calibrate_deck  # noqa: E402
+import hull_reference  # noqa: E402
+import sea_facts  # noqa: E402
+
+CALIBRATION = ROOT / "bench" / "results" / "calibration" / "deck.json"
+HULL_RECORD = ROOT / "bench" / "results" / "hull-reference" / "cpu.json"
+NUMBER = r"([-+]?\d+(?:\.\d+)?)"
+PRESETS = ("calm", "moderate", "rough")
+
+
+def _text(relative: str) -> str:
+    """The file with its whitespace (and a docstring's indentation) collapsed to single spaces."""
+    return re.sub(r"\s+", " ", (ROOT / relative).read_text(encoding="utf-8"))
+
+
+def _quoted(relative: str, pattern: str) -> list[str]:
+    """The numbers the one match of `pattern` (NUMBER groups, whitespace-collapsed text) captures."""
+    matches = re.findall(pattern, _text(relative))
+    assert len(matches) == 1, f"{relative}: expected one match of {pattern!r}, found {len(matches)}"
+    found = matches[0]
+    return list(found) if isinstance(found, tuple) else [found]
+
+
+def _agrees(printed: str, value: float) -> bool:
+    """`printed` is `value` rounded to the decimals it shows."""
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    return abs(float(printed) - value) <= 0.5 * 10.0**-decimals + 1e-9
+
+
+def _check(relative: str, pattern: str, values: list[float]) -> None:
+    printed = _quoted(relative, pattern)
+    assert len(printed) == len(values)
+    bad = [(p, round(v, 4)) for p, v in zip(printed, values) if not _agrees(p, v)]
+    assert not bad, f"{relative}: printed vs computed {bad} (pattern {pattern!r})"
+
+
+@pytest.fixture(scope="module")
+def seas() -> dict:
+    return sea_facts.sea_facts()
+
+
+@pytest.fixture(scope="module")
+def hull() -> dict:
+    return sea_facts.hull_facts()
+
+
+@pytest.fixture(scope="module")
+def calibration() -> dict:
+    return json.loads(CALIBRATION.read_text())
+
+
+@pytest.fixture(scope="module")
+def hull_record() -> dict:
+    return json.loads(HULL_RECORD.read_text())
+
+
+# ---------------------------------------------------------------------------------------------- the seas
+
+def test_readme_tile_table_is_what_sea_facts_prints(seas, hull) -> None:
+    table = sea_facts.format_tables(seas, hull).split("\n\n")[0].splitlines()
+    readme = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    for line in table:
+        assert "  " + line in readme, f"README.md lacks the row `python bench/sea_facts.py` prints: {line}"
+
+
+def test_fully_developed_seas_and_fetch_law_in_readme(seas) -> None:
+    full, fetch = seas["fully_developed"], seas["fetch_limited"]
+    _check("README.md", rf"fully developed seas of the same winds: Hs {NUMBER} / {NUMBER} / {NUMBER} m, "
+           rf"Tp {NUMBER} / {NUMBER} / {NUMBER} s",
+           [full[p]["hs_spectrum_m"] for p in PRESETS] + [full[p]["peak_period_s"] for p in PRESETS])
+    _check("README.md", rf"over 100 km of open water \(`waves.sea_state.FETCH_M`\): {NUMBER} / {NUMBER} / {NUMBER} for",
+           [fetch[p]["omega_c"] for p in PRESETS])
+    _check("README.md", rf"rough sea's Hs from {NUMBER} to {NUMBER} m",
+           [full["rough"]["hs_spectrum_m"], fetch["rough"]["hs_spectrum_m"]])
+
+
+def test_docstrings_quote_the_presets(seas) -> None:
+    fetch = seas["fetch_limited"]
+    _check("waves/field.py", rf"rough {NUMBER} m tile, {NUMBER} m cells; moderate {NUMBER} m, {NUMBER} m; "
+           rf"calm {NUMBER} m, {NUMBER} m",
+           [fetch[p][k] for p in ("rough", "moderate", "calm") for k in ("tile_m", "cell_m")])
+    _check("waves/sea_state.py", rf"a coastal sea: calm {NUMBER}, moderate {NUMBER}, rough {NUMBER}\)",
+           [fetch[p]["omega_c"] for p in PRESETS])
+    _check("waves/spectra.py", rf"A 6 m/s wind over 100 km of water gives {NUMBER}, a 2 m/s wind {NUMBER}\.",
+           [fetch["rough"]["omega_c"], fetch["calm"]["omega_c"]])
+    _check("nest_mjx/vessel/hydrostatics.py", rf"below the presets' peak periods, {NUMBER}-{NUMBER} s",
+           [fetch["calm"]["peak_period_s"], fetch["rough"]["peak_period_s"]])
+
+
+def test_benchmarks_sampling_table_names_the_presets_tiles(seas) -> None:
+    fetch = seas["fetch_limited"]
+    for p in PRESETS:
+        _check("BENCHMARKS.md", rf"\| {p} \({NUMBER} m, {NUMBER} m\) \|", [fetch[p]["tile_m"], fetch[p]["cell_m"]])
+
+
+# ---------------------------------------------------------------------------------------------- the hull
+
+def test_readme_hull_hydrostatics_and_periods(seas, hull) -> None:
+    fetch = seas["fetch_limited"]
+    _check("README.md", rf"draft {NUMBER} m, GM_T {NUMBER} m, GM_L {NUMBER} m; natural periods without added "
+           rf"mass: heave {NUMBER} s, roll {NUMBER} s, pitch {NUMBER} s",
+           [hull[k] for k in ("draft_m", "gm_t_m", "gm_l_m", "heave_period_s", "roll_period_s", "pitch_period_s")])
+    _check("README.md", rf"below the presets' peak periods \(calm {NUMBER} s, moderate {NUMBER} s, rough {NUMBER} s\)",
+           [fetch[p]["peak_period_s"] for p in PRESETS])
+
+
+def test_damping_docstring_quotes_the_hull(hull) -> None:
+    _check("nest_mjx/vessel/hydrostatics.py", rf"A_wp {NUMBER} m\^2, draft {NUMBER} m, GM_T {NUMBER} m, GM_L {NUMBER} m",
+           [hull[k] for k in ("waterplane_area_m2", "draft_m", "gm_t_m", "gm_l_m")])
+
+
+# ---------------------------------------------------------------------------------------------- calibration
+
+def test_calibration_record_is_of_the_current_settings(calibration) -> None:
+    assert calibration["config_fingerprint"] == calibrate_deck.config_fingerprint(), (
+        "the settings changed since bench/results/calibration/deck.json was written: "
+        "rerun `python bench/calibrate_deck.py --record bench/results/calibration/deck.json` and update the text")
+    trials = calibration["paper_trials"]
+    assert trials["warmup_s"] == calibrate_deck.WARMUP_S and trials["seeds"] == list(range(15))
+    assert set(calibration["scale_sweep"]["deck_tilt_deg"]) == {f"{s:g}" for s in calibrate_deck.RECORD_SCALES}
+    assert set(calibration["scale_sweep"]["what_ifs_deck_tilt_deg"]) == set(calibrate_deck.RECORD_WHAT_IFS)
+
+
+def test_readme_calibration_is_the_record(calibration) -> None:
+    trials = calibration["paper_trials"]
+    _check("README.md", rf"mean deck tilt {NUMBER} / {NUMBER} / {NUMBER} deg for calm / moderate / rough against "
+           rf"the paper's {NUMBER} / {NUMBER} / {NUMBER}, i\.e\. {NUMBER} % / {NUMBER} % / {NUMBER} %",
+           [trials["deck_tilt_deg"][p] for p in PRESETS] + [calibration["paper"][p] for p in PRESETS]
+           + [trials["relative_to_paper_pct"][p] for p in PRESETS])
+    sweep = calibration["scale_sweep"]["deck_tilt_deg"]
+    what_if = calibration["scale_sweep"]["what_ifs_deck_tilt_deg"]
+    _check("README.md", rf"a 2 m hull \(scale 0\.4\) tilts {NUMBER} / {NUMBER} / {NUMBER} deg, a 4 m one {NUMBER} / "
+           rf"{NUMBER} / {NUMBER}, the 5 m one {NUMBER} / {NUMBER} / {NUMBER} and a 6 m one {NUMBER} / {NUMBER} / "
+           rf"{NUMBER}",
+           [sweep[s][p] for s in ("0.4", "0.8", "1", "1.2") for p in PRESETS])
+    _check("README.md", rf"without it the 2 m hull's deck tilts {NUMBER} / {NUMBER} / {NUMBER} deg and the 5 m "
+           rf"hull's {NUMBER} / {NUMBER} / {NUMBER}",
+           [what_if["2 m hull, no pressure decay"][p] for p in PRESETS]
+           + [what_if["5 m hull, no pressure decay"][p] for p in PRESETS])
+    _check("README.md", rf"Fully developed seas \(Omega_c = 0\.84\) leave the 5 m hull at {NUMBER} / {NUMBER} / "
+           rf"{NUMBER} deg",
+           [what_if["5 m hull, fully developed seas"][p] for p in PRESETS])
+
+
+def test_hull_docstring_quotes_the_sweep(calibration, seas) -> None:
+    sweep = calibration["scale_sweep"]["deck_tilt_deg"]
+    _check("nest_mjx/vessel/hull.py", rf"the calm sea's {NUMBER} m waves", [seas["fetch_limited"]["calm"]["peak_wavelength_m"]])
+    _check("nest_mjx/vessel/hull.py", rf"a 2 m hull's locked deck tilts {NUMBER} deg in calm seas against the "
+           rf"paper's {NUMBER}, a 6 m one's {NUMBER} deg",
+           [sweep["0.4"]["calm"], calibration["paper"]["calm"], sweep["1.2"]["calm"]])
+
+
+# ---------------------------------------------------------------------------------------------- hull reference
+
+def test_hull_reference_record_is_the_codes(hull_record) -> None:
+    assert hull_record["config_fingerprint"] == calibrate_deck.config_fingerprint(), (
+        "the settings changed since bench/results/hull-reference/cpu.json was written: rerun "
+        "`python bench/hull_reference.py` and update docs/hull_reference.md")
+    reference = hull_reference.reference()  # the strips and the Haskind integral are cheap: recomputed
+    for mode in ("heave", "roll"):
+        for key, value in reference[mode].items():
+            assert hull_record["reference"][mode][key] == pytest.approx(value, rel=1e-6), (mode, key)
+
+
+def test_hull_reference_doc_is_the_record(hull_record) -> None:
+    doc = (ROOT / "docs" / "hull_reference.md").read_text(encoding="utf-8").splitlines()
+    for line in hull_reference.format_tables(hull_record).splitlines():
+        assert line in doc, f"docs/hull_reference.md lacks the row `bench/hull_reference.py --tables` prints: {line}"
+    ref = hull_record["reference"]
+    _check("docs/hull_reference.md", rf"k B / 2 = {NUMBER} in heave and {NUMBER} in roll",
+           [ref["heave"]["k_beam_half"], ref["roll"]["k_beam_half"]])
+    assert hull_record["commit"][:7] in _quoted("docs/hull_reference.md", r"code at commit `([0-9a-f]{7})`")
+
+
+def test_readme_and_docstrings_quote_the_hull_gap(hull_record) -> None:
+    gap, ref, sim = hull_record["gap"], hull_record["reference"], hull_record["simulator"]["as_built"]
+    rao = hull_record["beam_sea_rao"]
+    for relative in ("README.md", "BENCHMARKS.md"):
+        _check(relative, rf"added mass {NUMBER} x the hull's own mass in heave, {NUMBER} x its inertia in roll",
+               [ref["heave"]["added_ratio"], ref["roll"]["added_ratio"]])
+        _check(relative, rf"radiation damping of {NUMBER} % and {NUMBER} % of critical against the simulator's "
+               rf"{NUMBER} % and {NUMBER} %",
+               [100.0 * ref["heave"]["damping_ratio"], 100.0 * ref["roll"]["damping_ratio"],
+                100.0 * sim["heave"]["damping_ratio"], 100.0 * sim["roll"]["damping_ratio"]])
+        _check(relative, rf"the simulator's heave is {NUMBER} / {NUMBER} / {NUMBER} x and its roll {NUMBER} / "
+               rf"{NUMBER} / {NUMBER} x the reference's",
+               [rao[p]["heave_ratio"] for p in PRESETS] + [rao[p]["roll_ratio"] for p in PRESETS])
+    _check("nest_mjx/vessel/hydrostatics.py", rf"shorter than a tank test would give: by {NUMBER} % in heave and "
+           rf"{NUMBER} % in roll", [-gap["heave"]["period_pct"], -gap["roll"]["period_pct"]])
+    for relative in ("README.md", "BENCHMARKS.md"):
+        _check(relative, rf"heave and roll periods of {NUMBER} s and {NUMBER} s against the simulator's {NUMBER} s and "
+               rf"{NUMBER} s \({NUMBER} % and {NUMBER} % short\)",
+               [ref["heave"]["period_s"], ref["roll"]["period_s"], hull_record["simulator"]["as_built"]["heave"]["period_s"],
+                hull_record["simulator"]["as_built"]["roll"]["period_s"], -gap["heave"]["period_pct"],
+                -gap["roll"]["period_pct"]])
+
+
+def test_the_parser_refuses_a_drifted_number() -> None:
+    assert _agrees("0.95", 0.9452) and _agrees("69.7", 69.68) and _agrees("-15", -15.4)
+    assert not _agrees("98.0", 69.68) and not _agrees("2.19", 2.42) and not _agrees("0.95", 0.9562)
