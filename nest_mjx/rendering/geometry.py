@@ -113,7 +113,7 @@ class Hits(NamedTuple):
 
 
 def _polytopes(planes: jax.Array, origin: jax.Array, dirs: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """Entry distance (P, Q), entry-plane normal (P, Q, 3), in the polytopes' frame; MISS where the ray misses."""
+    """Entry distance (P, Q) into each polytope (MISS where the ray misses) and the index (P, Q) of the plane entered last."""
     n, d = planes[..., :3], planes[..., 3]
     denom = dirs @ n.reshape(-1, 3).T  # (P, Q*K)
     denom = denom.reshape(dirs.shape[0], *d.shape)
@@ -126,9 +126,7 @@ def _polytopes(planes: jax.Array, origin: jax.Array, dirs: jax.Array) -> tuple[j
     t_enter = jnp.max(t_in, axis=-1)
     t_exit = jnp.min(t_out, axis=-1)
     hit = (t_enter <= t_exit) & (t_enter > 0.0) & ~jnp.any(parallel_outside, axis=-1)
-    face = jax.nn.one_hot(jnp.argmax(t_in, axis=-1), n.shape[1])  # (P, Q, K): the plane entered last
-    normal = jnp.einsum("pqk,qkc->pqc", face, n)
-    return jnp.where(hit, t_enter, MISS), normal
+    return jnp.where(hit, t_enter, MISS), jnp.argmax(t_in, axis=-1)
 
 
 def _cylinder(radius: float, thickness: float, origin: jax.Array, dirs: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -159,11 +157,12 @@ def cast_solids(geometry: RenderGeometry, scene: RenderScene, origin: jax.Array,
     """The nearest solid (pad or vessel part) along each unit ray dirs (P, 3) from one origin (3,)."""
     planes, materials = geometry.polytopes()
     hull_o = scene.hull_rot.T @ (origin - scene.hull_pos)
-    t_hull, n_hull = _polytopes(jnp.asarray(planes), hull_o, dirs @ scene.hull_rot)
-    best = jax.nn.one_hot(jnp.argmin(t_hull, axis=-1), t_hull.shape[1])  # (P, Q)
+    t_hull, face = _polytopes(jnp.asarray(planes), hull_o, dirs @ scene.hull_rot)
+    best = jnp.argmin(t_hull, axis=-1)
     t_vessel = jnp.min(t_hull, axis=-1)
-    n_vessel = jnp.einsum("pq,pqc->pc", best, n_hull) @ scene.hull_rot.T
-    m_vessel = jnp.where(t_vessel < MISS, best @ jnp.asarray(materials, jnp.float32), SKY)
+    plane = best * planes.shape[1] + jnp.take_along_axis(face, best[:, None], axis=-1)[:, 0]
+    n_vessel = jnp.asarray(planes[..., :3].reshape(-1, 3))[plane] @ scene.hull_rot.T
+    m_vessel = jnp.where(t_vessel < MISS, jnp.asarray(materials)[best], SKY)
 
     pad_o = scene.pad_rot.T @ (origin - scene.pad_pos)
     pad_d = dirs @ scene.pad_rot
@@ -171,7 +170,7 @@ def cast_solids(geometry: RenderGeometry, scene: RenderScene, origin: jax.Array,
     on_pad = t_pad < t_vessel
     return Hits(
         t=jnp.where(on_pad, t_pad, t_vessel),
-        material=jnp.where(on_pad, PAD, jnp.round(m_vessel)).astype(jnp.int32),
+        material=jnp.where(on_pad, PAD, m_vessel).astype(jnp.int32),
         normal=jnp.where(on_pad[:, None], n_pad @ scene.pad_rot.T, n_vessel),
         pad_xy=pad_o[:2] + t_pad[:, None] * pad_d[:, :2],
     )
