@@ -241,3 +241,13 @@ def test_rays_straight_down_meet_the_deck_and_the_pad_at_their_heights():
     assert [int(h.material[0]) for h in hits] == [PAD, HULL, HULL]
     for h in hits:
         np.testing.assert_allclose(h.normal[0], [0.0, 0.0, 1.0], atol=1e-6)
+
+
+def test_the_default_sensors_are_the_landing_tasks():
+    from nest_mjx.uav.task import LandingTask
+
+    task = LandingTask()
+    assert (CONFIG.rgb.size,) * 2 == task.rgb_shape and CONFIG.rgb.fov_deg == task.rgb_fov_deg
+    assert (CONFIG.thermal.size,) * 2 == task.thermal_shape and CONFIG.thermal.fov_deg == task.thermal_fov_deg
+    assert (CONFIG.lidar.rings, CONFIG.lidar.azimuths) == task.lidar_shape
+    assert CONFIG.geometry.pad_radius == task.pad_radius
