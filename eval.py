@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
             f.write(report.to_json(records, summary, run) + "\n")
         print(f"wrote {args.json}")
     if recorded is not None:
-        _record(args, sim, results["trajectory"], records[recorded] | {"seed": int(plan.seeds[recorded])})
+        return _record(args, sim, results["trajectory"], records[recorded] | {"seed": int(plan.seeds[recorded])})
     return 0
 
 
@@ -244,14 +244,21 @@ def _recorded_trial(parser: OneLineParser, args: argparse.Namespace, numbers: Se
     return int(list(numbers).index(number))
 
 
-def _record(args: argparse.Namespace, sim, trajectory, record: dict) -> None:
-    """Record the trial for rerun (the only place rerun is imported), to --rerun and/or a spawned viewer."""
+def _record(args: argparse.Namespace, sim, trajectory, record: dict) -> int:
+    """Record the trial for rerun (the only place rerun is imported), to --rerun and/or a spawned viewer; exit status
+    (1, with one line on stderr, where the spawned viewer never answered: no display, say; a --rerun file is whole)."""
     from nest_mjx.visualisation.recording import record_trial
 
     properties = {k: v for k, v in record.items() if v is not None} | {"warmup_s": args.warmup}
-    record_trial(sim, trajectory, path=args.rerun, spawn=args.rerun_spawn, properties=properties)
-    if args.rerun:
-        print(f"wrote {args.rerun} (trial {record['trial']})")
+    try:
+        record_trial(sim, trajectory, path=args.rerun, spawn=args.rerun_spawn, properties=properties)
+    except RuntimeError as err:
+        print(f"eval.py: --rerun-spawn: {str(err).splitlines()[0]}", file=sys.stderr)
+        return 1
+    finally:
+        if args.rerun:
+            print(f"wrote {args.rerun} (trial {record['trial']})")
+    return 0
 
 
 if __name__ == "__main__":

@@ -138,10 +138,12 @@ def record_trial(sim: Simulator, trajectory: Trajectory, *, path: str | None = N
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     if properties:
         rec.send_property("trial", rr.AnyValues(**properties))
-    for part in PARTS:
-        part(rec, replay)
-    rec.flush()
-    rec.disconnect()
+    try:
+        for part in PARTS:
+            part(rec, replay)
+        rec.flush()  # raises RuntimeError where a spawned viewer never answered; the file sink is complete anyway
+    finally:
+        rec.disconnect()
 
 
 __all__ = ["PARTS", "Part", "Replay", "SERIES", "TIMELINE", "blueprint", "log_model", "log_sea", "log_series",
