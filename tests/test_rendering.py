@@ -16,6 +16,7 @@ from nest_mjx.rendering import (
     no_degradation,
     project,
     render_all,
+    render_frame,
     surfaces,
 )
 from nest_mjx.rendering.camera import lidar_rays
@@ -27,8 +28,13 @@ from waves import field_at, sample_surface
 
 CONFIG = RenderConfig(suite=RENDER_SUITES["degraded"])  # nominal noise; the faults come from each test's draw
 OFF_CENTRE = (jnp.array([1.0, -0.7, 6.5]), jnp.float32(0.7))  # the pad ~1.2 m off nadir, off both image axes
-render = jax.jit(render_all, static_argnums=0)
+render_with_truth = jax.jit(render_frame, static_argnums=0)
 see = jax.jit(surfaces, static_argnums=0)
+
+
+def render(*args):
+    """`render_all` through the one compiled `render_frame` the tests share."""
+    return render_with_truth(*args)[0]
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +74,11 @@ def _centroid(weight: np.ndarray) -> np.ndarray:
     return np.array([(weight * v).sum(), (weight * u).sum()]) / weight.sum()
 
 
-def test_the_pad_centre_projects_where_the_pinhole_geometry_says(scene, frame, truth):
+def test_the_pad_centre_projects_where_the_pinhole_geometry_says(scene, sea, frame, truth):
     pos, yaw = OFF_CENTRE
+    _, pad_rays = render_with_truth(CONFIG, scene, sea, *OFF_CENTRE, no_degradation(), jax.random.PRNGKey(0))
+    np.testing.assert_array_equal(pad_rays, [int(np.sum(s.material == PAD)) for s, _ in truth])
+    assert np.all(np.asarray(pad_rays) > 3)
     for spec, (surface, _) in ((CONFIG.rgb, truth[0]), (CONFIG.thermal, truth[1])):
         expected = np.asarray(project(spec, pos, yaw, scene.pad_pos))
         assert 8 < expected.min() and expected.max() < spec.size - 8  # well inside, off the centre
@@ -221,7 +230,8 @@ def test_a_vmapped_batch_renders_each_env_as_alone(scene, sea, frame):
 def test_sun_glint_lies_at_the_mirror_image_of_the_sun(scene):
     calm = demo_sea(CONFIG.wave_grid, "calm", seed=4)
     pos, yaw = jnp.array([40.0, 30.0, 10.0]), jnp.float32(np.radians(CONFIG.sun_azimuth_deg))  # open sea, nose sunward
-    obs = render(CONFIG, scene, calm, pos, yaw, no_degradation(), jax.random.PRNGKey(0))
+    obs, pad_rays = render_with_truth(CONFIG, scene, calm, pos, yaw, no_degradation(), jax.random.PRNGKey(0))
+    np.testing.assert_array_equal(pad_rays, [0, 0, 0])  # the vessel is 50 m away
     sun = sun_direction(CONFIG.sun_elevation_deg, CONFIG.sun_azimuth_deg)
     expected = np.asarray(project(CONFIG.rgb, pos, yaw, pos + 10.0 * sun * jnp.array([1.0, 1.0, -1.0])))
     luminance = np.asarray(obs.rgb).mean(axis=-1)

@@ -29,7 +29,9 @@ API (one env, no batch axis: the env `jax.vmap`s over envs; `config` is static):
     obs.rgb (64, 64, 3), obs.thermal (32, 32), obs.lidar (16, 64) m, obs.mask (3,)
 
 Batched: `jax.vmap(render_all, in_axes=(None, 0, 0, 0, 0, 0, 0))` with
-`functools.partial` or `static_argnums` for `config`. Ground truth per ray (material,
+`functools.partial` or `static_argnums` for `config`. `render_frame` (same arguments)
+also returns how many rays of each modality meet the pad, (3,) int32, for the task's
+"marker out of every sensor's view" at no extra cost. Ground truth per ray (material,
 distance, pad-frame point), e.g. for labels or an auxiliary marker head:
 `surfaces(config, scene, sea, uav_pos, uav_yaw)`. Image conventions (`camera`): row 0
 toward the UAV's nose, column 0 to its port side; `project(spec, uav_pos, uav_yaw,
@@ -51,7 +53,7 @@ from nest_mjx.rendering.degradation import (
 )
 from nest_mjx.rendering.geometry import RenderGeometry, RenderScene, make_scene
 from nest_mjx.rendering.marker import MarkerSpec
-from nest_mjx.rendering.render import Observation, RenderConfig, Sea, render_all, surfaces
+from nest_mjx.rendering.render import Observation, RenderConfig, Sea, render_all, render_frame, surfaces
 
 __all__ = [
     "MODALITIES",
@@ -73,5 +75,6 @@ __all__ = [
     "no_degradation",
     "project",
     "render_all",
+    "render_frame",
     "surfaces",
 ]

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 
 from nest_mjx.rendering.camera import CameraSpec, LidarSpec, camera_rays, lidar_rays
 from nest_mjx.rendering.degradation import RENDER_SUITES, Degradation, RenderSuite, degrade_camera, degrade_lidar
-from nest_mjx.rendering.geometry import RenderGeometry, RenderScene
+from nest_mjx.rendering.geometry import PAD, RenderGeometry, RenderScene
 from nest_mjx.rendering.lidar import lidar_ranges
 from nest_mjx.rendering.marker import MarkerSpec
 from nest_mjx.rendering.rgb import RgbLook, shade_rgb
@@ -106,7 +106,7 @@ def surfaces(
     return tuple(out)
 
 
-def render_all(
+def render_frame(
     config: RenderConfig,
     scene: RenderScene,
     sea: Sea,
@@ -114,16 +114,16 @@ def render_all(
     uav_yaw: jax.Array,
     degradation: Degradation,
     key: jax.Array,
-) -> Observation:
-    """Render and degrade every modality for one env at one instant (jit- and vmap-safe).
+) -> tuple[Observation, jax.Array]:
+    """`render_all`'s observation and, as ground truth, how many rays of each modality meet the pad (3,) int32.
 
-    `uav_pos` (3,) is the gimbal's world position (the sensors' common centre), `uav_yaw`
-    () its heading; `degradation` is the episode's `draw_degradation(config.suite, k)`;
-    `key` draws this frame's noise and LiDAR dropouts.
+    The count is geometric (before degradations; 0 for an unsimulated modality): what
+    the task's "marker out of every sensor's view" and an auxiliary marker head need.
     """
     suite = config.suite
     sun = sun_direction(config.sun_elevation_deg, config.sun_azimuth_deg)
-    seen_rgb, seen_thermal, seen_lidar = surfaces(config, scene, sea, uav_pos, uav_yaw)
+    seen = surfaces(config, scene, sea, uav_pos, uav_yaw)
+    seen_rgb, seen_thermal, seen_lidar = seen
     k_rgb, k_thermal, k_lidar, k_returns = jax.random.split(key, 4)
     rgb = jnp.zeros((config.rgb.size, config.rgb.size, 3))
     thermal = jnp.zeros((config.thermal.size, config.thermal.size))
@@ -140,7 +140,27 @@ def render_all(
         ranges = lidar_ranges(config.lidar, *seen_lidar, k_returns)
         lidar = degrade_lidar(ranges, suite.lidar, degradation, 2, k_lidar)
     simulated = jnp.array([faults is not None for faults in suite.faults()])
-    return Observation(rgb=rgb, thermal=thermal, lidar=lidar, mask=(simulated & ~degradation.dropped).astype(jnp.float32))
+    mask = (simulated & ~degradation.dropped).astype(jnp.float32)
+    pad_rays = jnp.stack([jnp.sum(s[0].material == PAD) if s is not None else jnp.int32(0) for s in seen]).astype(jnp.int32)
+    return Observation(rgb=rgb, thermal=thermal, lidar=lidar, mask=mask), pad_rays
 
 
-__all__ = ["LIDAR_BEAM_RAD", "Observation", "RenderConfig", "Sea", "patch_under", "render_all", "surfaces"]
+def render_all(
+    config: RenderConfig,
+    scene: RenderScene,
+    sea: Sea,
+    uav_pos: jax.Array,
+    uav_yaw: jax.Array,
+    degradation: Degradation,
+    key: jax.Array,
+) -> Observation:
+    """Render and degrade every modality for one env at one instant (jit- and vmap-safe).
+
+    `uav_pos` (3,) is the gimbal's world position (the sensors' common centre), `uav_yaw`
+    () its heading; `degradation` is the episode's `draw_degradation(config.suite, k)`;
+    `key` draws this frame's noise and LiDAR dropouts.
+    """
+    return render_frame(config, scene, sea, uav_pos, uav_yaw, degradation, key)[0]
+
+
+__all__ = ["LIDAR_BEAM_RAD", "Observation", "RenderConfig", "Sea", "patch_under", "render_all", "render_frame", "surfaces"]
