@@ -25,15 +25,16 @@ API (one env, no batch axis: the env `jax.vmap`s over envs; `config` is static):
     scene = make_scene(hull_pos, hull_quat_or_mat, pad_pos, pad_quat_or_mat)  # pad_pos: the pad_site
     sea = Sea(spectrum=one_env_wave_spectrum, t=sim_time)  # WaveSpectrum fields without the batch axis
     draw = draw_degradation(config.suite, episode_key)  # at reset; keep it in the state, show it in info
-    obs = render_all(config, scene, sea, uav_pos, uav_yaw, draw, frame_key)
+    obs, pad_rays = render_frame(config, scene, sea, uav_pos, uav_yaw, draw, frame_key)
     obs.rgb (64, 64, 3), obs.thermal (32, 32), obs.lidar (16, 64) m, obs.mask (3,)
+    render_all(...)  # the same arguments, the observation alone
 
-Batched: `jax.vmap(render_all, in_axes=(None, 0, 0, 0, 0, 0, 0))` with
-`functools.partial` or `static_argnums` for `config`. `render_frame` (same arguments)
-also returns how many rays of each modality meet the pad, (3,) int32, for the task's
-"marker out of every sensor's view" at no extra cost. Ground truth per ray (material,
-distance, pad-frame point), e.g. for labels or an auxiliary marker head:
-`surfaces(config, scene, sea, uav_pos, uav_yaw)`. Image conventions (`camera`): row 0
+`uav_pos` is the gimbal's world position (the sensors' common centre), `uav_yaw` the
+UAV's heading; `pad_rays` (3,) int32 counts the rays of each modality that meet the pad
+(geometric ground truth, for the task's "marker out of every sensor's view", never an
+observation). Batched: `jax.vmap(functools.partial(render_frame, config))` over envs.
+Ground truth per ray (material, distance, pad-frame point), e.g. for labels or an
+auxiliary marker head: `surfaces(config, scene, sea, uav_pos, uav_yaw)`. Image conventions (`camera`): row 0
 toward the UAV's nose, column 0 to its port side; `project(spec, uav_pos, uav_yaw,
 points)` and `lidar_pixel(...)` map world points to continuous (row, column).
 

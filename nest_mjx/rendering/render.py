@@ -9,7 +9,7 @@ A modality the suite leaves out is not rendered at all.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -115,10 +115,14 @@ def render_frame(
     degradation: Degradation,
     key: jax.Array,
 ) -> tuple[Observation, jax.Array]:
-    """`render_all`'s observation and, as ground truth, how many rays of each modality meet the pad (3,) int32.
+    """Render and degrade every modality for one env at one instant (jit- and vmap-safe).
 
-    The count is geometric (before degradations; 0 for an unsimulated modality): what
-    the task's "marker out of every sensor's view" and an auxiliary marker head need.
+    `uav_pos` (3,) is the gimbal's world position (the sensors' common centre), `uav_yaw`
+    () its heading; `degradation` is the episode's `draw_degradation(config.suite, k)`;
+    `key` draws this frame's noise and LiDAR dropouts. Returns the observation and, as
+    ground truth, how many rays of each modality meet the pad, (3,) int32: geometric
+    (before degradations; 0 for an unsimulated modality), what the task's "marker out
+    of every sensor's view" and an auxiliary marker head need.
     """
     suite = config.suite
     sun = sun_direction(config.sun_elevation_deg, config.sun_azimuth_deg)
@@ -145,22 +149,9 @@ def render_frame(
     return Observation(rgb=rgb, thermal=thermal, lidar=lidar, mask=mask), pad_rays
 
 
-def render_all(
-    config: RenderConfig,
-    scene: RenderScene,
-    sea: Sea,
-    uav_pos: jax.Array,
-    uav_yaw: jax.Array,
-    degradation: Degradation,
-    key: jax.Array,
-) -> Observation:
-    """Render and degrade every modality for one env at one instant (jit- and vmap-safe).
-
-    `uav_pos` (3,) is the gimbal's world position (the sensors' common centre), `uav_yaw`
-    () its heading; `degradation` is the episode's `draw_degradation(config.suite, k)`;
-    `key` draws this frame's noise and LiDAR dropouts.
-    """
-    return render_frame(config, scene, sea, uav_pos, uav_yaw, degradation, key)[0]
+def render_all(*args: Any) -> Observation:
+    """The observation of `render_frame` (the same arguments) without the ground truth."""
+    return render_frame(*args)[0]
 
 
 __all__ = ["LIDAR_BEAM_RAD", "Observation", "RenderConfig", "Sea", "patch_under", "render_all", "render_frame", "surfaces"]
