@@ -78,6 +78,8 @@ def test_each_series_holds_duration_times_rate_rows(recorded) -> None:
             assert len(_column(recorded, entity, "sim_time")) == round(duration * rate), entity
     legs = np.array(_column(recorded, "/series/legs", "Scalars:scalars"))
     assert legs.shape == (steps, 3)
+    vertices = _column(recorded, "/sea", "Mesh3D:vertex_positions")
+    assert {len(v) for v in vertices} == {(SeaPatch().cells + 1) ** 2}  # the decimated patch, every frame
 
 
 def test_a_pose_in_the_file_is_the_simulators(recorded) -> None:

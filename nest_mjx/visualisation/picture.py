@@ -12,7 +12,7 @@ import numpy as np
 
 from nest_mjx.evaluation.trajectory import Trajectory
 from nest_mjx.sim.simulator import Simulator
-from nest_mjx.vessel.mjcf import vessel_spec
+from nest_mjx.visualisation.model import model_spec
 from nest_mjx.visualisation.sea_mesh import SeaFrames
 
 SEA_RGBA = (0.12, 0.35, 0.55, 1.0)
@@ -20,7 +20,7 @@ SEA_RGBA = (0.12, 0.35, 0.55, 1.0)
 
 def picture_model(sim: Simulator, sea: SeaFrames, frame: int, size: tuple[int, int]) -> mujoco.MjModel:
     """The vessel model with sea frame `frame` in place of the ground plane, its offscreen buffer `size` (w, h)."""
-    spec = vessel_spec(sim.config.vessel)
+    spec = model_spec(sim)
     for geom in list(spec.worldbody.geoms):
         if geom.type == mujoco.mjtGeom.mjGEOM_PLANE:
             spec.delete(geom)

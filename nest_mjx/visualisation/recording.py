@@ -11,7 +11,7 @@ On the `sim_time` timeline (s from sensor power-on), at the control rate unless 
   [-1, 1]), `/series/thrust` (N).
 The recording's `trial` property holds the conditions and the metrics printed for it.
 
-Extension point for the UAV: a quadrotor that joins the vessel's MJCF is logged and
+Extension point for the UAV: once `model.model_spec` holds it, the quadrotor is logged and
 animated with no change here (every body comes from the model, every joint from qpos); what
 else it brings (its trajectory, the RGB / thermal / LiDAR images the policy saw) is one more
 function `part(rec, replay)` appended to `PARTS`, and one more view in `blueprint`.
@@ -30,7 +30,8 @@ from rerun.mjcf import MjcfTree
 
 from nest_mjx.evaluation.trajectory import Trajectory
 from nest_mjx.sim.simulator import Simulator
-from nest_mjx.vessel.mjcf import THRUSTERS, vessel_spec
+from nest_mjx.vessel.mjcf import THRUSTERS
+from nest_mjx.visualisation.model import model_spec
 from nest_mjx.visualisation.sea_mesh import SeaPatch, sea_frames
 
 TIMELINE = "sim_time"
@@ -105,12 +106,14 @@ PARTS: tuple[Part, ...] = (log_model, log_sea, log_wind, log_series)
 
 
 def blueprint(tree: MjcfTree) -> rrb.Blueprint:
-    """3D scene (the MJCF's flat ground plane hidden under the sea) beside the time series, one view per title."""
+    """3D scene (the MJCF's flat ground plane hidden under the sea; the eye on the vessel from astern, to port) beside
+    the time series, one view per title."""
     hidden = [f"- {path}" for path in tree.get_visual_geometry_paths("world")]
     titles = dict.fromkeys(title for title, _ in SERIES.values())
     plots = [rrb.TimeSeriesView(name=title, contents=[f"+ /{e}" for e, (t, _) in SERIES.items() if t == title])
              for title in titles]
-    scene = rrb.Spatial3DView(name="trial", origin="/", contents=["+ /**", "- /series/**", *hidden])
+    eye = rrb.EyeControls3D(position=[-9.0, -7.0, 4.0], look_target=[0.0, 0.0, 0.5], eye_up=[0.0, 0.0, 1.0])
+    scene = rrb.Spatial3DView(name="trial", origin="/", contents=["+ /**", "- /series/**", *hidden], eye_controls=eye)
     return rrb.Blueprint(rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]),
                          rrb.TimePanel(timeline=TIMELINE), collapse_panels=True)
 
@@ -120,7 +123,7 @@ def _model_tree(sim: Simulator) -> MjcfTree:
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "nest_usv.xml")
         with open(path, "w", encoding="utf-8") as f:
-            f.write(vessel_spec(sim.config.vessel).to_xml())
+            f.write(model_spec(sim).to_xml())
         return MjcfTree.from_file_path(path, MODEL)
 
 
