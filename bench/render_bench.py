@@ -36,8 +36,9 @@ ACCELERATOR_BATCHES = (1, 256, 1024, 4096, 16384)
 def inputs(config: RenderConfig, batch: int, key: jax.Array) -> tuple:
     """Batched scene, sea, UAV poses, degradation draws and frame keys for `batch` envs."""
     k_sea, k_pos, k_yaw, k_draw, k_frame = jax.random.split(key, 5)
-    spectrum = make_spectrum(config.wave_grid, make_sea_states(np.full(batch, PRESETS["rough"]), 30.0, k_sea))
-    sea = Sea(spectrum=spectrum, t=jnp.linspace(0.0, 60.0, batch))
+    sea_states = make_sea_states(np.full(batch, PRESETS["rough"]), 30.0, k_sea)
+    spectrum = make_spectrum(config.wave_grid, sea_states)
+    sea = Sea(spectrum=spectrum, t=jnp.linspace(0.0, 60.0, batch), wind_speed=sea_states.wind_speed)
     scene = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), design_scene(config.geometry))
     radius = jax.random.uniform(k_pos, (batch,), minval=2.0, maxval=8.0)
     bearing = jax.random.uniform(jax.random.fold_in(k_pos, 1), (batch,), maxval=2 * jnp.pi)

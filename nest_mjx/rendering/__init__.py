@@ -23,7 +23,7 @@ API (one env, no batch axis: the env `jax.vmap`s over envs; `config` is static):
 
     config = RenderConfig(wave_grid=sim_grid, suite=RENDER_SUITES["degraded"])
     scene = make_scene(hull_pos, hull_quat_or_mat, pad_pos, pad_quat_or_mat)  # pad_pos: the pad_site
-    sea = Sea(spectrum=one_env_wave_spectrum, t=sim_time)  # WaveSpectrum fields without the batch axis
+    sea = Sea(spectrum=one_env_wave_spectrum, t=sim_time, wind_speed=u10)  # no batch axis
     draw = draw_degradation(config.suite, episode_key)  # at reset; keep it in the state, show it in info
     obs, pad_rays = render_frame(config, scene, sea, uav_pos, uav_yaw, draw, frame_key)
     obs.rgb (64, 64, 3), obs.thermal (32, 32), obs.lidar (16, 64) m, obs.mask (3,)

@@ -35,8 +35,9 @@ def demo_sea(
     grid: WaveGrid, name: str = "moderate", direction_deg: float = 30.0, seed: int = 0, t: float = 12.0
 ) -> Sea:
     """One preset sea state on `grid` at time t, unbatched for `render_all`."""
-    spectrum = jax.jit(make_spectrum, static_argnums=0)(grid, preset(name, direction_deg, jax.random.PRNGKey(seed)))
-    return Sea(spectrum=jax.tree.map(lambda x: x[0], spectrum), t=jnp.float32(t))
+    sea_state = preset(name, direction_deg, jax.random.PRNGKey(seed))
+    spectrum = jax.jit(make_spectrum, static_argnums=0)(grid, sea_state)
+    return Sea(spectrum=jax.tree.map(lambda x: x[0], spectrum), t=jnp.float32(t), wind_speed=sea_state.wind_speed[0])
 
 
 __all__ = ["demo_sea", "design_scene"]

@@ -19,7 +19,7 @@ from nest_mjx.rendering.degradation import RENDER_SUITES, Degradation, RenderSui
 from nest_mjx.rendering.geometry import PAD, RenderGeometry, RenderScene
 from nest_mjx.rendering.lidar import lidar_ranges
 from nest_mjx.rendering.marker import MarkerSpec
-from nest_mjx.rendering.rgb import RgbLook, shade_rgb
+from nest_mjx.rendering.rgb import RgbLook, glint_slope_variance, shade_rgb
 from nest_mjx.rendering.sea import SeaPatch, sea_patch
 from nest_mjx.rendering.surface import Surface, cast, sun_direction
 from nest_mjx.rendering.thermal import ThermalLook, apparent_temperature, to_display
@@ -69,6 +69,7 @@ class Sea(NamedTuple):
 
     spectrum: WaveSpectrum  # h0, h0_neg_conj (N, N//2+1), tile ()
     t: jax.Array  # () s
+    wind_speed: jax.Array  # () U10 (m/s), the SeaState's: how rough the facets below the modes are (glint)
 
 
 def patch_under(config: RenderConfig, sea: Sea, uav_pos: jax.Array) -> SeaPatch:
@@ -82,8 +83,15 @@ def surfaces(
 ) -> tuple[tuple[Surface, jax.Array] | None, ...]:
     """What every ray of each simulated sensor meets, with the rays: ((Surface, dirs) or None) per modality.
 
-    All rays go through one `cast` (one sea patch, one trace). Ground truth, e.g. for labels.
+    Ground truth, e.g. for labels.
     """
+    return _cast_all(config, scene, patch_under(config, sea, uav_pos), uav_pos, uav_yaw)
+
+
+def _cast_all(
+    config: RenderConfig, scene: RenderScene, patch: SeaPatch, uav_pos: jax.Array, uav_yaw: jax.Array
+) -> tuple[tuple[Surface, jax.Array] | None, ...]:
+    """`surfaces` on a given sea patch: all rays through one `cast` (one trace)."""
     rays = (
         (camera_rays(config.rgb, uav_yaw), config.rgb.pixel_angle),
         (camera_rays(config.thermal, uav_yaw), config.thermal.pixel_angle),
@@ -94,7 +102,7 @@ def surfaces(
         return (None, None, None)
     dirs = jnp.concatenate([d for d, _ in chosen])
     angles = jnp.concatenate([jnp.full(d.shape[0], a, jnp.float32) for d, a in chosen])
-    surface = cast(config.geometry, scene, patch_under(config, sea, uav_pos), uav_pos, dirs, angles)
+    surface = cast(config.geometry, scene, patch, uav_pos, dirs, angles)
     out, start = [], 0
     for (d, _), faults in zip(rays, config.suite.faults()):
         if faults is None:
@@ -126,14 +134,16 @@ def render_frame(
     """
     suite = config.suite
     sun = sun_direction(config.sun_elevation_deg, config.sun_azimuth_deg)
-    seen = surfaces(config, scene, sea, uav_pos, uav_yaw)
+    patch = patch_under(config, sea, uav_pos)
+    seen = _cast_all(config, scene, patch, uav_pos, uav_yaw)
     seen_rgb, seen_thermal, seen_lidar = seen
     k_rgb, k_thermal, k_lidar, k_returns = jax.random.split(key, 4)
     rgb = jnp.zeros((config.rgb.size, config.rgb.size, 3))
     thermal = jnp.zeros((config.thermal.size, config.thermal.size))
     lidar = jnp.zeros((config.lidar.rings, config.lidar.azimuths))
     if seen_rgb is not None:
-        clean = shade_rgb(config.rgb_look, config.marker, *seen_rgb, sun).reshape(rgb.shape)
+        glint_var = glint_slope_variance(config.rgb_look, sea.wind_speed, patch.slope_variance)
+        clean = shade_rgb(config.rgb_look, config.marker, *seen_rgb, sun, glint_var).reshape(rgb.shape)
         rgb = degrade_camera(clean, suite.rgb, degradation, 0, k_rgb, jnp.asarray(RGB_VEIL), RGB_OCCLUDER)
     if seen_thermal is not None:
         look = config.thermal_look

@@ -38,6 +38,7 @@ class SeaPatch(NamedTuple):
     spacing: jax.Array  # () m
     channels: jax.Array  # (3, M, M) height, d eta/dx, d eta/dy
     amplitude: jax.Array  # () bound on |eta| (AMPLITUDE_SIGMAS rms heights)
+    slope_variance: jax.Array  # () mean square slope of the tile's modes (what the patch resolves at most)
 
 
 def mode_amplitudes(grid: WaveGrid, spectrum: WaveSpectrum, t: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
@@ -86,7 +87,10 @@ def sea_patch(
     weighted = weight * h
     spectra = jnp.stack([weighted, 1j * dk * mx * weighted, 1j * dk * my * weighted])  # (3, N, N//2+1)
     channels = jnp.real(jnp.einsum("yj,cyx,xi->cji", ey, spectra, ex))
-    return SeaPatch(origin=origin, spacing=spacing, channels=channels.astype(jnp.float32), amplitude=amplitude)
+    slope_variance = jnp.sum(weight * (mx**2 + my**2) * dk**2 * jnp.abs(h) ** 2)
+    return SeaPatch(
+        origin=origin, spacing=spacing, channels=channels.astype(jnp.float32), amplitude=amplitude, slope_variance=slope_variance
+    )
 
 
 def sample_patch(patch: SeaPatch, xy: jax.Array) -> jax.Array:
