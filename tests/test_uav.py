@@ -91,7 +91,7 @@ def rollouts() -> dict[str, dict[str, np.ndarray]]:
             monitor = monitor_update(monitor, truth, TASK, QUAD.foot_radius)
             thrust = QUAD.motor_constant * jnp.sum(uav.motors**2)
             log = dict(
-                pos=motion.pos, vel=motion.vel, tilt=tilt(motion.quat), est_vel=uav.nav.vel,
+                pos=motion.pos, vel=motion.vel, tilt=tilt(motion.quat), est_pos=uav.nav.pos, est_vel=uav.nav.vel,
                 clearance=(feet - pad_pos) @ pad_rot[:, 2] - QUAD.foot_radius, pad_z=pad_pos[2],
                 contact_force=data.qfrc_constraint[layout.qvel : layout.qvel + 3],
                 thrust_z=thrust * jax.numpy.asarray(data.xmat[layout.body_id])[2, 2],
@@ -114,22 +114,26 @@ def rollouts() -> dict[str, dict[str, np.ndarray]]:
 def test_hover_holds_altitude_on_its_own_estimate(rollouts, name):
     """Zero twist from power-on, calm and in a 4 m/s wind with gusts: the true altitude stays within 0.3 m of the
     start for 10 s (the barometer's drift alone moves 0.13 m, 1 sigma, in 10 s), the UAV within 2 m horizontally
-    (GNSS drift and the wind's steady push until the velocity integrator takes it) and within 30 deg of level (the
-    estimator's power-on transient in gusts: up to 25 deg in the first 2 s)."""
+    (GNSS drift and the wind's steady push until the velocity integrator takes it) and within 20 deg of level (it
+    starts at rest in the wind, is blown downwind and caught: 14 deg measured). It flies on its own estimate: that
+    differs from the truth by the GNSS drift."""
     log = rollouts[name]
     z = log["pos"][:, 2]
     assert np.max(np.abs(z - 6.0)) < 0.3, (z.min(), z.max())
     assert np.linalg.norm(log["pos"][-1, :2]) < 2.0
-    assert np.degrees(log["tilt"]).max() < 30.0
+    assert np.degrees(log["tilt"]).max() < 20.0
+    assert np.sqrt(np.mean((log["est_pos"][:, :2] - log["pos"][:, :2]) ** 2)) > 0.05
 
 
 def test_commanded_velocity_is_tracked(rollouts):
     """(1.2, -0.8) m/s commanded from hover: the true mean horizontal velocity over 4-10 s is within 0.15 m/s of it
-    per axis, and the altitude holds within 0.6 m (the estimator's tilt error while it accelerates costs height)."""
+    per axis, the estimated velocity within 0.5 m/s of the truth throughout (0.4 measured, while it accelerates), and
+    the altitude holds within 0.4 m."""
     log = rollouts["velocity"]
     mean = log["vel"][800:, :2].mean(axis=0)
     np.testing.assert_allclose(mean, [1.2, -0.8], atol=0.15)
-    assert np.max(np.abs(log["pos"][:, 2] - 6.0)) < 0.6
+    assert np.max(np.abs(log["est_vel"] - log["vel"])) < 0.5
+    assert np.max(np.abs(log["pos"][:, 2] - 6.0)) < 0.4
 
 
 def test_touchdown_on_a_heaving_pad(rollouts):

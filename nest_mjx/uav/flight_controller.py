@@ -18,6 +18,13 @@ the simulator's truth; a pure function of (state, estimate, command), run at 200
 5. mixing: rotor thrusts from the allocation matrix, with PX4's priorities when they
    saturate: the collective gives way to roll and pitch, yaw is scaled down to fit, then
    each rotor is clipped to its thrust range; rotor-speed commands sqrt(f / k).
+6. ground contact (PX4's land detector, in its simplest form): while a descent is
+   commanded and the accelerometer reads `contact_accel` more along body z than the
+   rotors were commanded to give (something holds the UAV up), for a net `contact_s`
+   (a leaky count: the evidence flickers on a heaving pad and while the motors lag a
+   thrust cut), the collective
+   goes to its minimum, the torques to zero and the integrators are reset: the UAV sits
+   on the pad instead of fighting it. A climb command ends it.
 The controller knows its own airframe (`QuadrotorParams`: mass, inertia, allocation),
 as a tuned autopilot does; what it never knows is the state it is in.
 """
@@ -69,6 +76,8 @@ class ControllerParams:
     rate_i: tuple[float, float, float] = (10.0, 10.0, 2.0)  # 1/s^2
     rate_int_limit: tuple[float, float, float] = (10.0, 10.0, 3.0)  # rad/s^2
     yaw_lead_limit: float = 0.5  # rad: the yaw setpoint stays this close to the estimate
+    contact_accel: float = 2.0  # m/s^2 of specific force beyond the rotors' command
+    contact_s: float = 0.2  # s of it before the UAV counts as on the ground
 
 
 class ControllerState(NamedTuple):
@@ -77,12 +86,17 @@ class ControllerState(NamedTuple):
     vel_int: Array  # (3,) m/s^2
     rate_int: Array  # (3,) rad/s^2
     yaw_sp: Array  # () rad
+    collective: Array  # () N, the rotors' last thrust command, summed
+    ground_time: Array  # () s, leaky count of ground-contact evidence (up with it, down without)
 
 
 def controller_init(estimate: NavEstimate) -> ControllerState:
     """Zero integrators, yaw setpoint at the estimated yaw."""
     zeros = jnp.zeros(3, jnp.float32)
-    return ControllerState(vel_int=zeros, rate_int=zeros, yaw_sp=rpy_from_quat(estimate.quat)[2])
+    zero = jnp.zeros((), jnp.float32)
+    return ControllerState(
+        vel_int=zeros, rate_int=zeros, yaw_sp=rpy_from_quat(estimate.quat)[2], collective=zero, ground_time=zero
+    )
 
 
 def _wrap(angle: Array) -> Array:
@@ -155,10 +169,19 @@ def controller_step(
     inertia = jnp.asarray(quad.inertia, jnp.float32)
     torque = inertia * alpha + jnp.cross(estimate.rate, inertia * estimate.rate)
 
-    collective = jnp.maximum(force @ rot[:, 2], params.collective_min * full)
+    excess = estimate.specific_force[2] - state.collective / quad.mass
+    evidence = (command.vel_z < 0.0) & (excess > params.contact_accel)
+    ground_time = jnp.clip(state.ground_time + jnp.where(evidence, dt, -dt), 0.0, 2.0 * params.contact_s)
+    grounded = ground_time >= params.contact_s
+    collective = jnp.where(grounded, params.collective_min * full, jnp.maximum(force @ rot[:, 2], params.collective_min * full))
+    torque = jnp.where(grounded, 0.0, torque)
     thrusts = mix(jnp.concatenate([collective[None], torque]), quad)
     omega_cmd = jnp.sqrt(thrusts / quad.motor_constant)
-    return ControllerState(vel_int=vel_int, rate_int=rate_int, yaw_sp=yaw_sp), omega_cmd
+    state = ControllerState(
+        vel_int=jnp.where(grounded, 0.0, vel_int), rate_int=jnp.where(grounded, 0.0, rate_int), yaw_sp=yaw_sp,
+        collective=jnp.sum(thrusts), ground_time=ground_time,
+    )
+    return state, omega_cmd
 
 
 __all__ = ["ControllerParams", "ControllerState", "TwistCommand", "controller_init", "controller_step", "mix"]

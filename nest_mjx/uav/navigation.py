@@ -7,8 +7,10 @@
   A multirotor's accelerometer reads its thrust and drag, not gravity: while it
   accelerates it reads "level" at any tilt. So the reference it is compared with is
   the accelerometer minus the world acceleration that the GNSS velocity shows
-  (differenced at each fix, low-passed with `gnss_accel_tau`), rotated into the body:
-  PX4 attitude_estimator_q's ATT_ACC_COMP. Without it a hover drifts at metres in 10 s.
+  (differenced between fixes, held), rotated into the body: PX4 attitude_estimator_q's
+  ATT_ACC_COMP. Without it a hover drifts at metres in 10 s. Unfiltered: its lag, not
+  its noise, is what costs (measured: a 0.3 s low-pass triples the velocity error of a
+  1.4 m/s step command; the Mahony loop averages the noise).
 - Position and velocity: a third-order complementary filter per world axis (ArduCopter's
   pre-EKF AP_InertialNav: time constants 2.5 s horizontal, 5 s vertical), driven by the
   accelerometer rotated into the world frame with the estimated attitude, corrected by
@@ -60,7 +62,6 @@ class NavParams:
     tau_z: float = 5.0  # s
     vel_omega: float = 0.5  # rad/s, the GNSS-velocity loop's natural frequency
     baro_offset_tau: float = 30.0  # s
-    gnss_accel_tau: float = 0.3  # s, low-pass of the GNSS-differenced acceleration
     align_tau: float = 0.5  # s, the position filters' time constant at power-on
     align_rate: float = 0.25  # s per s of its growth toward tau_xy, tau_z
 
@@ -74,7 +75,7 @@ class NavState(NamedTuple):
     vel: Array  # (3,) m/s
     accel_correction: Array  # (3,) m/s^2, the filters' b
     baro_offset: Array  # () m
-    gnss_accel: Array  # (3,) world acceleration from the GNSS velocity, low-passed, m/s^2
+    gnss_accel: Array  # (3,) world acceleration from the last two GNSS velocity fixes, m/s^2
     sample: NavSample  # the latest raw sample
 
 
@@ -85,6 +86,7 @@ class NavEstimate(NamedTuple):
     vel: Array  # (3,) world, m/s
     quat: Array  # (4,) world from body
     rate: Array  # (3,) body angular velocity, bias-corrected gyro, rad/s
+    specific_force: Array  # (3,) the latest accelerometer sample, body frame, m/s^2
 
 
 def nav_power_on(
@@ -117,10 +119,7 @@ def nav_step(state: NavState, key: Array, motion: BodyMotion, accel_world: Array
     """One estimator step: sample the sensors (from the true motion), update attitude, then position and velocity."""
     sensors, sample = nav_sample(state.sensors, key, params.sensors, motion, accel_world, dt)
     period = 1.0 / params.sensors.gps.rate_hz
-    differenced = (sample.gps_vel - state.sample.gps_vel) / period
-    gnss_accel = state.gnss_accel + jnp.where(
-        sample.gps_fresh, period / (params.gnss_accel_tau + period) * (differenced - state.gnss_accel), 0.0
-    )
+    gnss_accel = jnp.where(sample.gps_fresh, (sample.gps_vel - state.sample.gps_vel) / period, state.gnss_accel)
     reference = sample.accel - quat_to_mat(state.attitude.quat).T @ gnss_accel
     attitude = attitude_update(state.attitude, sample.gyro, reference, dt, params.attitude)
     attitude = attitude._replace(quat=_toward_heading(attitude.quat, sample.heading, params.heading_gain, dt))
@@ -144,7 +143,9 @@ def nav_step(state: NavState, key: Array, motion: BodyMotion, accel_world: Array
 
 def nav_estimate(state: NavState) -> NavEstimate:
     """The current estimate."""
-    return NavEstimate(pos=state.pos, vel=state.vel, quat=state.attitude.quat, rate=state.attitude.rate)
+    return NavEstimate(
+        pos=state.pos, vel=state.vel, quat=state.attitude.quat, rate=state.attitude.rate, specific_force=state.sample.accel
+    )
 
 
 __all__ = ["NavEstimate", "NavParams", "NavState", "nav_estimate", "nav_power_on", "nav_step"]
