@@ -22,6 +22,7 @@ from nest_mjx.rendering import (
 from nest_mjx.rendering.camera import lidar_rays
 from nest_mjx.rendering.demo import demo_sea, design_scene
 from nest_mjx.rendering.geometry import HULL, PAD, SEA, cast_solids
+from nest_mjx.rendering.rgb import glint_slope_variance
 from nest_mjx.rendering.surface import sun_direction
 from nest_mjx.rendering.thermal import to_display
 from waves import field_at, sample_surface
@@ -238,6 +239,9 @@ def test_sun_glint_lies_at_the_mirror_image_of_the_sun(scene):
     glint = np.maximum(luminance - np.median(luminance) - 0.1, 0.0)
     assert luminance.max() > np.median(luminance) + 0.25
     np.testing.assert_allclose(_centroid(glint), expected, atol=2.5)  # the lobe is cut by the image's top edge
+    look = CONFIG.rgb_look
+    facets = [float(glint_slope_variance(look, jnp.float32(u), jnp.float32(0.01))) for u in (1.0, 4.0, 6.0)]
+    assert facets[0] == look.glint_min_slope_var < facets[1] < facets[2]  # calmer wind, sharper glint
 
 
 def test_rays_straight_down_meet_the_deck_and_the_pad_at_their_heights():
