@@ -241,7 +241,7 @@ def test_sun_glint_lies_at_the_mirror_image_of_the_sun(scene):
     np.testing.assert_allclose(_centroid(glint), expected, atol=2.5)  # the lobe is cut by the image's top edge
     look = CONFIG.rgb_look
     facets = [float(glint_slope_variance(look, jnp.float32(u), jnp.float32(0.01))) for u in (1.0, 4.0, 6.0)]
-    assert facets[0] == look.glint_min_slope_var < facets[1] < facets[2]  # calmer wind, sharper glint
+    assert facets[0] == pytest.approx(look.glint_min_slope_var) and facets[0] < facets[1] < facets[2]  # calmer, sharper
 
 
 def test_rays_straight_down_meet_the_deck_and_the_pad_at_their_heights():
