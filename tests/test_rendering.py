@@ -150,14 +150,14 @@ def test_rays_meet_the_sea_on_the_mode_sum_surface_with_its_slopes(sea, truth):
     hit = hit[on_sea]
     height, slope = _exact_surface(sea, hit[:, :2])
     assert np.std(height) > 0.1  # a rough sea: the test has waves to miss
-    assert np.max(np.abs(hit[:, 2] - height)) < 0.01
+    assert np.max(np.abs(hit[:, 2] - height)) < 0.005  # measured: 1.4 mm
     normal = np.asarray(surface.normal)[on_sea]
     slope_rendered = -normal[:, :2] / normal[:, 2:]
     error = np.sqrt(np.mean((slope_rendered - slope) ** 2))
     bilinear = np.asarray(jax.jit(sample_surface)(_sim_field(sea), hit[None])[1][0])
     error_64 = np.sqrt(np.mean((-bilinear[:, :2] / bilinear[:, 2:] - slope) ** 2))
     rms = np.sqrt(np.mean(slope**2))
-    assert error < 0.1 * rms and error < 0.5 * error_64, (error, error_64, rms)
+    assert error < 0.03 * rms and error < 0.1 * error_64, (error, error_64, rms)  # measured: 0.9 % and 31 % of rms
 
 
 def test_the_heated_marker_is_hotter_than_everything_around_it(scene, sea):

@@ -7,7 +7,7 @@ upwelling body colour, plus the Cox-Munk glint of the sun off the facets the wav
 spectrum does not carry: their mean square slope s2 is Cox and Munk's clean-surface
 0.003 + 0.00512 U10 less what the simulated modes already tilt the surface by
 (`glint_slope_variance`, at least `glint_min_slope_var`), so the glitter widens with the
-wind as the resolved waves rough up the rest:
+wind beyond what the resolved waves spread it:
 
     L_glint = F(v . h) E_sun p(h) / (4 (n . v) (n . h)^4),  p = exp(-tan^2 b / s2) / (pi s2)
 

@@ -11,10 +11,13 @@ wave amplitude bounded by 4 rms heights), as a separable DFT, two small complex 
 
 (w = 1 on the kx = 0 column, 2 elsewhere: the half spectrum's Hermitian partners), and
 the same for the slopes i kx H and i ky H. At 12 m altitude the default 128-node patch
-has ~0.27 m spacing, finer than an RGB pixel's footprint (0.375 m at nadir), so
+has ~0.28 m spacing, finer than an RGB pixel's footprint (0.375 m at nadir), so
 bilinear reads of it are at pixel quality. A ray meets the surface after a few Newton
 steps on f(s) = z(s) - eta(xy(s)) from the mean plane, with the patch's analytic slopes
-as f's derivative; normals come from the same slopes. Linear (non-choppy) seas only.
+as f's derivative; normals come from the same slopes. On the rough test sea the hits lie
+within 1.4 mm of the surface and their slopes are off by 0.9 % of the rms slope, against
+31 % for the simulator's grid sampled bilinearly (tests/test_rendering.py). Linear
+(non-choppy) seas only.
 """
 
 from __future__ import annotations
