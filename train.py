@@ -2,12 +2,17 @@
 
 Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics.csv,
 log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
-logged; `--resume DIR` continues it exactly, row for row and bit for bit), policy.npz (the
+logged; `--resume DIR` continues it exactly, row for row and bit for bit, also after a kill,
+which loses at most the time since the last checkpoint), policy.npz (the
 exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time;
 matplotlib is a main dependency; a run that cannot import it says it skipped the figure, and
 why). It sizes itself to the machine: thousands of envs on a GPU, a small batch that finishes
 in minutes on a CPU.
-Bad input exits with status 2 and one `train.py: ...` line. (The lander joins later.)
+Bad input exits with status 2 and one `train.py: ...` line, before anything is written: among it
+a flag given with --resume that differs from the run's recorded setting, and a checkpoint or
+config.json that this version of the code would not continue exactly. A write that fails
+mid-run (a full disk, a read-only folder) exits with status 1 and one line; the last good
+checkpoint stays. (The lander joins later.)
 """
 
 from __future__ import annotations
@@ -22,9 +27,10 @@ import signal
 import sys
 import threading
 import time
+from typing import IO
 
-from agents.atomic_file import write_atomically
-from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, positive_float, positive_int, seed
+from agents.atomic_file import fault_point, prepare_folder, write_atomically
+from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_float, positive_int, seed
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (docs/xla_cpu_batch_hang.py)
@@ -40,21 +46,24 @@ GAMMA = 0.5
 # the stabilised Nest needs 20-40 s to settle after it (bench/cold_start.py), so most of what the agent sees is
 # the aligned plant it will run on, with the cold start still in every episode.
 EPISODE_STEPS = 3000
-CHECKPOINT_SECONDS = 120.0  # wall time between checkpoints (the replay buffer makes them large)
+CHECKPOINT_SECONDS = 120.0  # default wall time between checkpoints (the replay buffer makes them large)
+RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors")  # what a run keeps; with --resume they may only repeat it
 
 
 def _parser() -> OneLineParser:
     parser = OneLineParser(prog="train.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--sea", choices=SEAS, default="rough", help="sea-state band to train on (default rough)")
+    parser.add_argument("--sea", choices=SEAS, help="sea-state band to train on (default rough)")
     parser.add_argument("--envs", type=positive_int, help="parallel envs (default: 1024 on a GPU, 32 on a CPU)")
     parser.add_argument("--steps", type=positive_int, help="env transitions in all (default: sized to the machine)")
-    parser.add_argument("--seed", type=seed, default=0)
+    parser.add_argument("--seed", type=seed, help="(default 0)")
     parser.add_argument("--out", help="run folder (default runs/stabiliser-<sea>-<time>)")
     parser.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     parser.add_argument("--max-minutes", type=positive_float, metavar="M",
                         help="stop after the epoch that passes M minutes of wall time, checkpointed and exported")
     parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES,
                         help="the simulator's sensor suite (default as-built; --resume keeps the run's own)")
+    parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
+                        help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
     return parser
 
 
@@ -67,8 +76,13 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
         with open(config_path, encoding="utf-8") as f:
             recorded = json.load(f)
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
-        if args.sensors and args.sensors != recorded["sensors"]:
-            parser.error(f"--sensors {args.sensors}: the run in {args.resume!r} trains with {recorded['sensors']!r}")
+        for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
+            given = getattr(args, flag)
+            if given is not None and given != recorded[flag]:
+                parser.error(f"--{flag} {given}: the run in {args.resume!r} trains with {recorded[flag]!r} "
+                             "(--resume keeps the run's settings)")
+        if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
+            parser.error(f"--out {args.out!r}: --resume continues the run in {args.resume!r}, in place")
         return recorded, args.resume
     import jax
 
@@ -80,10 +94,11 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
     steps = args.steps or (envs * 25_000 if gpu else 40_000)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
-    folder = args.out or os.path.join("runs", f"stabiliser-{args.sea}-{time.strftime('%Y%m%d-%H%M%S')}")
+    sea = args.sea or "rough"
+    folder = args.out or os.path.join("runs", f"stabiliser-{sea}-{time.strftime('%Y%m%d-%H%M%S')}")
     if os.path.exists(os.path.join(folder, "checkpoint.npz")):
         parser.error(f"{folder!r} already holds a run; use --resume {folder} or another --out")
-    settings = {"sea": args.sea, "envs": envs, "steps": steps, "seed": args.seed, "episode_steps": EPISODE_STEPS,
+    settings = {"sea": sea, "envs": envs, "steps": steps, "seed": args.seed or 0, "episode_steps": EPISODE_STEPS,
                 "sensors": args.sensors or "as-built", "device": jax.devices()[0].device_kind}
     return settings, folder
 
@@ -107,6 +122,24 @@ def _train_config(settings: dict):
         seed=settings["seed"],
         sac=SACConfig(batch_size=batch, init_alpha=0.1, gamma=GAMMA),
     )
+
+
+def _code_differences(recorded: dict, config) -> list[str]:
+    """`field: recorded -> now` where the training config this code builds differs from the one in config.json.
+
+    Another version of the code (other hyperparameters, another network) would continue a checkpoint
+    whose shapes may still fit, and so train a silently different run: such a resume is refused.
+    """
+
+    def flat(tree: dict, prefix: str = "") -> dict[str, object]:
+        out: dict[str, object] = {}
+        for key, value in tree.items():
+            out |= flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value}
+        return out
+
+    was, now = flat(recorded), flat(json.loads(json.dumps(dataclasses.asdict(config), default=str)))
+    return [f"{k}: {was.get(k, 'absent')} -> {now.get(k, 'absent')}" for k in sorted(was.keys() | now.keys())
+            if was.get(k, "absent") != now.get(k, "absent")]
 
 
 def _write_rows(f, rows: list[dict]) -> None:
@@ -138,8 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     """Parse, build, train with progress and checkpoints, export; exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.checkpoint_every < 0:
+        parser.error(f"--checkpoint-every {args.checkpoint_every:g}: expected seconds >= 0")
     settings, folder = _settings(args, parser)
-    os.makedirs(folder, exist_ok=True)
 
     import jax
 
@@ -153,6 +187,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"sensors {settings['sensors']!r} (config.json) is not in nest_mjx.sensors.suite.SENSOR_SUITES "
                      f"{tuple(SENSOR_SUITES)}")
     config = _train_config(settings)
+    differences = _code_differences(settings.get("train_config", {}), config) if args.resume else []
+    if differences:
+        parser.error(f"--resume {args.resume!r}: config.json was written by another version of the code, which "
+                     f"trained with other settings ({'; '.join(differences)}); it cannot continue exactly")
     sim_config = SimConfig(sensors=SENSOR_SUITES[settings["sensors"]])
     env = make_training_env(settings["sea"], settings["episode_steps"], sim_config)
     start = time.perf_counter()
@@ -161,15 +199,22 @@ def main(argv: list[str] | None = None) -> int:
     checkpoint = os.path.join(folder, "checkpoint.npz")
     rows: list[dict] = []
     if args.resume:
-        state, extra = load_checkpoint(checkpoint, state)
+        try:
+            state, extra = load_checkpoint(checkpoint, state)
+        except (OSError, ValueError) as err:  # a torn file, or one from another version of the code
+            parser.error(f"--resume {args.resume!r}: {err}")
         rows = extra.get("rows", [])
         saved_steps, logged_steps = int(state.env_steps), (rows[-1]["env_steps"] if rows else 0)
         if saved_steps != logged_steps:  # a checkpoint from before the fix: its state ran ahead of its rows
             parser.error(f"--resume {args.resume!r}: the checkpoint holds {saved_steps} steps but its metrics end at "
                          f"{logged_steps}; it cannot continue exactly (start a new run)")
-    else:
-        with open(os.path.join(folder, "config.json"), "w", encoding="utf-8") as f:
-            json.dump(settings | {"train_config": dataclasses.asdict(config)}, f, indent=2, default=str)
+    try:
+        prepare_folder(folder)
+        if not args.resume:
+            write_atomically(os.path.join(folder, "config.json"), lambda f: json.dump(
+                settings | {"train_config": dataclasses.asdict(config)}, f, indent=2, default=str))
+    except OSError as err:
+        parser.error(f"cannot write the run folder: {err}")
     log = open(os.path.join(folder, "log.txt"), "a", encoding="utf-8")
 
     def say(line: str) -> None:
@@ -177,9 +222,13 @@ def main(argv: list[str] | None = None) -> int:
         log.write(line + "\n")
         log.flush()
 
+    saved_epochs = len(rows) if args.resume else None  # what the checkpoint on disk holds
+
     def save() -> None:
         """The checkpoint, metrics.csv and policy.npz of the state after the last logged epoch, each atomically."""
+        nonlocal saved_epochs
         save_checkpoint(checkpoint, state, {"rows": rows})
+        saved_epochs = len(rows)
         if rows:
             write_atomically(os.path.join(folder, "metrics.csv"), lambda f: _write_rows(f, rows))
         policy = actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
@@ -189,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     say(f"training the stabiliser on {settings['sea']} seas, sensors {settings['sensors']}: {config.num_envs} envs, "
         f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
     first_epoch = len(rows)
+    if args.resume:
+        say(f"resuming after epoch {first_epoch} ({rows[-1]['env_steps'] if rows else 0} steps) from {checkpoint}")
     last_save = time.perf_counter()
     # Ctrl-C only asks to stop: the epoch in flight finishes and is logged, then the checkpoint is
     # saved, so the saved state is always the one after the last row. (Raised mid-epoch, a
@@ -213,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
         for epoch in range(first_epoch, config.num_epochs):
             tick = time.perf_counter()
             state, metrics = epoch_fn(state)
+            fault_point("epoch")  # the epoch is in flight here (dispatched, not finished)
             m = jax.device_get(metrics)
             elapsed = time.perf_counter() - tick
             deck, nest = float(m["env/deck_tilt_deg"]), float(m["env/nest_tilt_deg"])
@@ -237,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"entropy {row['entropy']:.2f}  Q {row['q_mean']:.1f}  ETA {eta:.0f} s")
             if interrupted:
                 break
-            if time.perf_counter() - last_save > CHECKPOINT_SECONDS:
+            if epoch + 1 < config.num_epochs and time.perf_counter() - last_save >= args.checkpoint_every:
                 save()
                 last_save = time.perf_counter()
             if args.max_minutes and time.perf_counter() - start > 60.0 * args.max_minutes:
@@ -256,16 +308,33 @@ def main(argv: list[str] | None = None) -> int:
             say("interrupted: not saved, and no checkpoint written yet")
         log.close()
         return 130
+    except OSError as err:  # a full disk, a folder made read-only: write_atomically left the old file in place
+        return _write_failed(err, folder, saved_epochs, log)
     finally:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, previous_handler)
-    save()
+    try:
+        save()
+    except OSError as err:
+        return _write_failed(err, folder, saved_epochs, log)
     skipped = _plot(rows, folder)
     if skipped:
         say(skipped)
     say(f"done in {time.perf_counter() - start:.0f} s (compile included); policy at {os.path.join(folder, 'policy.npz')}")
     log.close()
     return 0
+
+
+def _write_failed(err: OSError, folder: str, saved_epochs: int | None, log: IO[str]) -> int:
+    """Say in one line on stderr what could not be written and which checkpoint stands; exit status 1.
+
+    Only stderr: the log sits on the disk that just failed.
+    """
+    stands = ("no checkpoint was written yet" if saved_epochs is None else
+              f"the checkpoint after epoch {saved_epochs} stands: python train.py --resume {folder}")
+    print(f"train.py: {err}; {stands}", file=sys.stderr, flush=True)
+    log.close()
+    return 1
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""train.py end to end at toy size: bad input, the run folder, the exported policy, eval.py on it, exact resume."""
+"""train.py end to end at toy size: bad input, the run folder, the exported policy, eval.py on it, exact resume,
+and the faults a run must survive (kills, a full disk, a read-only folder, files from another version of the code)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from agents.inference import Policy
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _run(script: str, *args: str) -> subprocess.CompletedProcess:
+def _run(script: str, *args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """`python script args` from the repository root, with the test session's compilation cache and `env` added."""
     import jax
 
     # The session's persistent compilation cache (conftest.py), so that a program compiled in a
@@ -26,7 +28,7 @@ def _run(script: str, *args: str) -> subprocess.CompletedProcess:
     cache = {"JAX_COMPILATION_CACHE_DIR": os.path.abspath(jax.config.jax_compilation_cache_dir),
              "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": str(jax.config.jax_persistent_cache_min_compile_time_secs)}
     return subprocess.run([sys.executable, script, *args], cwd=ROOT, capture_output=True, text=True, timeout=900,
-                          env=os.environ | cache)
+                          env=os.environ | cache | (env or {}))
 
 
 @pytest.mark.parametrize(
@@ -191,4 +193,171 @@ def test_ctrl_c_then_resume_equals_the_uninterrupted_run(run_folder: Path, train
     assert _rows(folder) == _rows(run_folder)  # row for row, timing aside
     _assert_bitwise_equal(_arrays(folder / "policy.npz"), _arrays(run_folder / "policy.npz"))  # weight for weight
     _assert_bitwise_equal(_arrays(folder / "checkpoint.npz", skip=("__extra__",)),  # and the rest of the state
+                          _arrays(run_folder / "checkpoint.npz", skip=("__extra__",)))
+
+
+# ---------------------------------------------------------------- faults a run survives
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.parametrize("flag", [["--sea", "rough"], ["--seed", "1"], ["--envs", "4"], ["--steps", "800"],
+                                  ["--out", "runs/elsewhere"]])
+def test_a_flag_that_resume_would_ignore_is_refused_and_nothing_written(run_folder: Path, flag: list[str]) -> None:
+    before = _snapshot(run_folder)
+    proc = _run("train.py", "--resume", str(run_folder), *flag)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.splitlines()) == 1 and proc.stderr.startswith(f"train.py: {flag[0]} ") and flag[1] in proc.stderr
+    assert _snapshot(run_folder) == before
+
+
+def test_a_flag_that_repeats_the_recorded_setting_is_accepted(run_folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(ROOT))
+    import train
+
+    parser = train._parser()
+    args = parser.parse_args(["--resume", str(run_folder), "--sea", "calm", "--seed", "0", "--out", str(run_folder)])
+    assert train._settings(args, parser) == (json.loads((run_folder / "config.json").read_text()), str(run_folder))
+
+
+def _copy_run(run_folder: Path, to: Path) -> Path:
+    to.mkdir()
+    for name in ("config.json", "checkpoint.npz"):
+        (to / name).write_bytes((run_folder / name).read_bytes())
+    return to
+
+
+def _one_line_refusal(trainer, capsys: pytest.CaptureFixture, folder: Path) -> str:
+    """train.py --resume folder in this process: it must exit 2 with one line; that line."""
+    with pytest.raises(SystemExit) as exit_:
+        trainer("--resume", str(folder))
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("train.py: "), err
+    return err
+
+
+def _rewrite_checkpoint(path: Path, change) -> None:
+    arrays = _arrays(path)
+    change(arrays)
+    np.savez(path, **arrays)
+
+
+ACTOR_MEAN_W = ".train_state.actor['mean']['w']"
+
+
+def test_a_checkpoint_with_a_renamed_parameter_is_refused_naming_it(run_folder: Path, trainer, tmp_path: Path,
+                                                                    capsys: pytest.CaptureFixture) -> None:
+    folder = _copy_run(run_folder, tmp_path / "renamed")
+    _rewrite_checkpoint(folder / "checkpoint.npz",
+                        lambda a: a.update({ACTOR_MEAN_W.replace("mean", "mu"): a.pop(ACTOR_MEAN_W)}))
+    err = _one_line_refusal(trainer, capsys, folder)
+    assert ACTOR_MEAN_W in err and "['mu']" in err
+
+
+def test_a_checkpoint_of_another_network_size_is_refused_naming_the_layer(run_folder: Path, trainer, tmp_path: Path,
+                                                                         capsys: pytest.CaptureFixture) -> None:
+    folder = _copy_run(run_folder, tmp_path / "resized")
+    _rewrite_checkpoint(folder / "checkpoint.npz", lambda a: a.update({ACTOR_MEAN_W: np.zeros((32, 2), np.float32)}))
+    err = _one_line_refusal(trainer, capsys, folder)
+    assert ACTOR_MEAN_W in err and "float32[32, 2] in the file, float32[64, 2]" in err
+
+
+def test_a_run_of_other_hyperparameters_is_refused_naming_them(run_folder: Path, trainer, tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture) -> None:
+    # Shapes that still fit: only config.json tells that another version of the code trained it.
+    folder = _copy_run(run_folder, tmp_path / "regamma")
+    config = json.loads((folder / "config.json").read_text())
+    config["train_config"]["sac"]["gamma"] = 0.9
+    (folder / "config.json").write_text(json.dumps(config))
+    assert "sac.gamma: 0.9 -> 0.5" in _one_line_refusal(trainer, capsys, folder)
+
+
+class _ReadOnly:
+    """A folder nothing can be created in: chmod where that binds (not root), else chattr +i; skip if neither."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+
+    def __enter__(self) -> Path:
+        self.folder.chmod(0o555)
+        if self._writable():
+            subprocess.run(["chattr", "+i", str(self.folder)], capture_output=True)
+        if self._writable():
+            self.__exit__()
+            pytest.skip("cannot make a folder read-only here (root without chattr)")
+        return self.folder
+
+    def __exit__(self, *exc: object) -> None:
+        subprocess.run(["chattr", "-i", str(self.folder)], capture_output=True)
+        self.folder.chmod(0o755)
+
+    def _writable(self) -> bool:
+        probe = self.folder / "probe"
+        try:
+            probe.touch()
+        except OSError:
+            return False
+        probe.unlink()
+        return True
+
+
+def test_a_read_only_run_folder_is_one_line_before_training(run_folder: Path, trainer, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture) -> None:
+    folder = _copy_run(run_folder, tmp_path / "read-only")
+    before = _snapshot(folder)
+    with _ReadOnly(folder):
+        err = _one_line_refusal(trainer, capsys, folder)
+    assert "cannot write the run folder" in err and str(folder) in err
+    assert _snapshot(folder) == before
+
+
+def _steps(folder: Path) -> int:
+    return int(_arrays(folder / "checkpoint.npz")[".env_steps"])
+
+
+def _temporaries(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith(".tmp-"))
+
+
+def test_kills_and_a_full_disk_then_resume_equal_the_uninterrupted_run(
+    run_folder: Path, trainer, tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import agents.atomic_file as atomic_file
+
+    # run_folder: the same run uninterrupted. Each kill is os._exit(137) at a fault point (agents/atomic_file.py).
+    folder = tmp_path / "killed"
+    crash = atomic_file.CRASH_ENV
+    # 1. Killed with epoch 2 in flight: the checkpoint after epoch 1 stands (less than one interval lost).
+    proc = _run("train.py", *TOY_ARGS, "--out", str(folder), "--checkpoint-every", "0", env={crash: "epoch:2"})
+    assert proc.returncode == 137, proc.stderr[-2000:]
+    assert _steps(folder) == 200
+    # 2. Resumed, then killed writing the final export: the checkpoint is the finished run's, the policy the
+    # previous export, whole.
+    proc = _run("train.py", "--resume", str(folder), "--checkpoint-every", "0", env={crash: "policy-write:2"})
+    assert proc.returncode == 137, proc.stderr[-2000:]
+    assert _steps(folder) == 600 and "resuming after epoch 1 (200 steps)" in proc.stdout
+    assert Policy.load(str(folder / "policy.npz")).arrays["w0"].tobytes() != _arrays(run_folder / "policy.npz")["w0"].tobytes()
+    # 3. Killed writing a checkpoint: the one before is byte for byte intact; the temporary file is left behind.
+    finished = (folder / "checkpoint.npz").read_bytes()
+    proc = _run("train.py", "--resume", str(folder), env={crash: "checkpoint-write:1"})
+    assert proc.returncode == 137, proc.stderr[-2000:]
+    assert (folder / "checkpoint.npz").read_bytes() == finished
+    assert _temporaries(folder)[0].startswith(".tmp-checkpoint.npz-")
+    # 4. The disk full at the checkpoint write: one line, status 1, the checkpoint intact, no temporary file left.
+    capsys.readouterr()
+    monkeypatch.setattr(atomic_file, "_hits", atomic_file.Counter())
+    monkeypatch.setenv(crash, "checkpoint-write:1:ENOSPC")
+    assert trainer("--resume", str(folder)) == 1
+    err = capsys.readouterr().err
+    assert err.splitlines() == [f"train.py: [Errno 28] No space left on device: '{folder / 'checkpoint.npz'}'; "
+                                f"the checkpoint after epoch 3 stands: python train.py --resume {folder}"]
+    assert (folder / "checkpoint.npz").read_bytes() == finished and _temporaries(folder) == []
+    # 5. Resumed once more: the run is the uninterrupted one, row for row and bit for bit.
+    monkeypatch.delenv(crash)
+    assert trainer("--resume", str(folder)) == 0
+    assert _rows(folder) == _rows(run_folder)
+    _assert_bitwise_equal(_arrays(folder / "policy.npz"), _arrays(run_folder / "policy.npz"))
+    _assert_bitwise_equal(_arrays(folder / "checkpoint.npz", skip=("__extra__",)),
                           _arrays(run_folder / "checkpoint.npz", skip=("__extra__",)))

@@ -1,11 +1,12 @@
-"""The simulator's static settings (`SimConfig`) and the per-substep force hook type."""
+"""The simulator's static settings (`SimConfig`) and what a carried payload (the UAV) must provide (`Payload`)."""
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from typing import Any, Protocol
 
 import jax
+import mujoco
 from mujoco import mjx
 
 from nest_mjx.sensors.suite import SensorSuite
@@ -14,10 +15,25 @@ from nest_mjx.vessel.hydrostatics import DampingParams, WindParams
 from nest_mjx.vessel.mjcf import VesselConfig
 from waves import SeaState, WaveField, WaveGrid
 
-#: A per-substep force hook: (mjx.Data, wave field of this env (1, C, N, N) with its tile,
-#: channel 0 the surface height (read it with `sample_height`), SeaState of this env) ->
-#: extra xfrc_applied (nbody, 6). Rotors and gusts later.
-ForceHook = Callable[[mjx.Data, WaveField, SeaState], jax.Array]
+class Payload(Protocol):
+    """A body the vessel's model carries, with its own state and forces at every physics step (the UAV).
+
+    Hashable (part of the static `SimConfig`). `add_to` edits the vessel's MjSpec before it
+    is compiled; `init` gives the payload's state for one env (`mjx.Data` at the vessel's
+    design pose); `substep` runs once per physics step before `mjx.step`: it reads the
+    state and the data, returns the new state and the extra `xfrc_applied` (nbody, 6).
+    `model` is the compiled host model (addresses are read from it at trace time); `heads`
+    is the env's wave field (1, C, N, N) held over the control step, channel 0 the surface
+    height (read it with `waves.sample_height`).
+    """
+
+    def add_to(self, spec: mujoco.MjSpec) -> None: ...
+
+    def init(self, key: jax.Array, model: mujoco.MjModel, data: mjx.Data, sea: SeaState) -> Any: ...
+
+    def substep(
+        self, state: Any, model: mujoco.MjModel, data: mjx.Data, heads: WaveField, sea: SeaState, dt: float
+    ) -> tuple[Any, jax.Array]: ...
 
 
 @jax.tree_util.register_static
@@ -37,7 +53,7 @@ class SimConfig:
     low_level: LowLevelParams = LowLevelParams()
     damping: DampingParams = DampingParams()
     wind: WindParams = WindParams()
-    force_hook: ForceHook | None = None
+    payload: Payload | None = None
     pressure_decay: bool = True
     sensors: SensorSuite = SensorSuite()
 
@@ -54,4 +70,4 @@ class SimConfig:
         return round(self.control_dt / self.vessel.timestep)
 
 
-__all__ = ["ForceHook", "SimConfig"]
+__all__ = ["Payload", "SimConfig"]

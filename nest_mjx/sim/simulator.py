@@ -8,7 +8,8 @@ One control step (default 50 Hz) of every env, as `Simulator.step_one` reads:
      (the surface is held over the substeps; the hull pose is not);
   3. `substeps` physics steps (default 4, so 200 Hz): leg drivers, then the hull wrench
      (`HullForces`: mesh hydrostatics + damping + wind) recomputed from the *current*
-     pose, plus the optional per-substep force hook, into `xfrc_applied`; `mjx.step`;
+     pose, plus the optional payload's own step (the UAV: its systems and forces,
+     `SimConfig.payload`), into `xfrc_applied`; `mjx.step`;
   4. the sensors sample once and the filters update.
 Everything is a pure function of `SimState`; `Simulator.reset` and `Simulator.step`
 take and return batched states (leading env axis) and are jit-compatible.
@@ -16,7 +17,7 @@ take and return batched states (leading env axis) and are jit-compatible.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -26,7 +27,7 @@ from nest_mjx.nest.kinematics import forward_kinematics
 from nest_mjx.nest.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
 from nest_mjx.rotations import quat_from_rpy, tilt
 from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, sense
-from nest_mjx.sim.config import ForceHook, SimConfig
+from nest_mjx.sim.config import Payload, SimConfig
 from nest_mjx.sim.hull_forces import HullForces
 from nest_mjx.sim.layout import ModelLayout
 from nest_mjx.sim.nest_attitude import fuse_platform_attitude
@@ -57,6 +58,7 @@ class SimState(NamedTuple):
     readings: Readings
     key: jax.Array
     nonfinite: jax.Array  # () bool: the physics went non-finite this step (the env must reset)
+    payload: Any = None  # the payload's state (`SimConfig.payload`), None without one
 
 
 class Simulator:
@@ -64,7 +66,7 @@ class Simulator:
 
     def __init__(self, config: SimConfig = SimConfig()) -> None:
         self.config = config
-        self.model = vessel_model(config.vessel)
+        self.model = vessel_model(config.vessel, None if config.payload is None else config.payload.add_to)
         self.mjx_model = mjx.put_model(self.model, impl="jax")
         self.layout = ModelLayout(self.model)
         self.hull = HullForces(config, self.model, self.layout.hull_id)
@@ -83,7 +85,8 @@ class Simulator:
     def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
         """One env at its still-water design pose, at rest."""
         data = mjx.make_data(self.mjx_model, impl="jax")
-        k_sensors, k_next = jax.random.split(key)
+        k_sensors, k_payload, k_next = jax.random.split(key, 3)
+        payload = self.config.payload
         return self._with_sensors(
             SimState(
                 data=data,
@@ -97,6 +100,7 @@ class Simulator:
                 readings=None,
                 key=k_next,
                 nonfinite=jnp.zeros((), bool),
+                payload=None if payload is None else payload.init(k_payload, self.model, data, sea),
             ),
             k_sensors,
         )
@@ -138,7 +142,7 @@ class Simulator:
             state.setpoint, state.hold, command, state.readings, cfg.control_dt, cfg.vessel, cfg.low_level
         )
         heads = self.hull.wave_heads(jax.tree.map(lambda x: x[None], state.spectrum), state.time + 0.5 * cfg.control_dt)
-        data, drivers = self._physics(state.data, state.drivers, leg_targets, thrust, heads, state.sea)
+        data, drivers, payload = self._physics(state.data, state.drivers, state.payload, leg_targets, thrust, heads, state.sea)
         key, k_sense = jax.random.split(state.key)
         sensors, readings = sense(
             state.sensors, k_sense, self.layout.hull_motion(data), self.layout.plate_motion(data), cfg.control_dt, cfg.sensors
@@ -154,33 +158,35 @@ class Simulator:
             readings=self._fused(readings, sensors, data),
             key=key,
             nonfinite=~finite,
+            payload=payload,
         )
 
     def _physics(
         self,
         data: mjx.Data,
         drivers: LegDriverState,
+        payload: Any,
         leg_targets: jax.Array,
         thrust: jax.Array,
         heads: WaveField,
         sea: SeaState,
-    ) -> tuple[mjx.Data, LegDriverState]:
-        """`substeps` physics steps with the surface held: leg drivers, hull wrench, force hook, `mjx.step`."""
+    ) -> tuple[mjx.Data, LegDriverState, Any]:
+        """`substeps` physics steps with the surface held: leg drivers, hull wrench, payload, `mjx.step`."""
         cfg = self.config
-        hook_sea = jax.tree.map(lambda x: x[None], sea)
 
-        def substep(carry: tuple[mjx.Data, LegDriverState], _: None) -> tuple[tuple[mjx.Data, LegDriverState], None]:
-            data, drivers = carry
+        def substep(carry: tuple[mjx.Data, LegDriverState, Any], _: None) -> tuple[tuple[mjx.Data, LegDriverState, Any], None]:
+            data, drivers, payload = carry
             drivers, legs = step_leg_drivers(drivers, leg_targets, cfg.vessel.timestep, cfg.vessel.nest)
             wrench = self.hull.wrench(self.layout.hull_motion(data), heads, sea)
             xfrc = jnp.zeros((self.layout.nbody, 6), jnp.float32).at[self.layout.hull_id].set(wrench)
-            if cfg.force_hook is not None:
-                xfrc = xfrc + cfg.force_hook(data, heads, hook_sea)
+            if cfg.payload is not None:
+                payload, extra = cfg.payload.substep(payload, self.model, data, heads, sea, cfg.vessel.timestep)
+                xfrc = xfrc + extra
             data = data.replace(ctrl=jnp.concatenate([thrust, legs]), xfrc_applied=xfrc)
-            return (mjx.step(self.mjx_model, data), drivers), None
+            return (mjx.step(self.mjx_model, data), drivers, payload), None
 
-        (data, drivers), _ = jax.lax.scan(substep, (data, drivers), None, length=cfg.substeps)
-        return data, drivers
+        (data, drivers, payload), _ = jax.lax.scan(substep, (data, drivers, payload), None, length=cfg.substeps)
+        return data, drivers, payload
 
     # --- batched API ----------------------------------------------------------------
     def reset(self, key: jax.Array, sea: SeaState) -> SimState:
@@ -197,4 +203,4 @@ class Simulator:
         return jax.vmap(self.step_one)(state, command)
 
 
-__all__ = ["Command", "ForceHook", "SimConfig", "SimState", "Simulator", "locked_command"]
+__all__ = ["Command", "Payload", "SimConfig", "SimState", "Simulator", "locked_command"]

@@ -17,6 +17,7 @@ landing pad alone carries `nest_mjcf.PAD_CONTACT_BIT`; a UAV added later collide
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -145,9 +146,12 @@ def _set_hull_inertia(spec: mujoco.MjSpec, hull: mujoco.MjsBody, params: HullPar
     hull.mass, hull.ipos, hull.inertia, hull.iquat = hull_mass, com, moments, iquat
 
 
-def vessel_model(config: VesselConfig = VesselConfig()) -> mujoco.MjModel:
-    """The compiled vessel model."""
-    return vessel_spec(config).compile()
+def vessel_model(config: VesselConfig = VesselConfig(), add: Callable[[mujoco.MjSpec], None] | None = None) -> mujoco.MjModel:
+    """The compiled vessel model, with whatever `add` puts into its spec first (a UAV)."""
+    spec = vessel_spec(config)
+    if add is not None:
+        add(spec)
+    return spec.compile()
 
 
 __all__ = ["HULL_BODY", "HULL_JOINT", "THRUSTERS", "VESSEL_IMU_SITE", "VesselConfig", "vessel_model", "vessel_spec"]
