@@ -92,7 +92,7 @@ def rollouts() -> dict[str, dict[str, np.ndarray]]:
             thrust = QUAD.motor_constant * jnp.sum(uav.motors**2)
             log = dict(
                 pos=motion.pos, vel=motion.vel, tilt=tilt(motion.quat), est_pos=uav.nav.pos, est_vel=uav.nav.vel,
-                clearance=(feet - pad_pos) @ pad_rot[:, 2] - QUAD.foot_radius, pad_z=pad_pos[2],
+                clearance=(feet - pad_pos) @ pad_rot[:, 2] - QUAD.foot_radius, pad_vel=layout.pad_velocity(data),
                 contact_force=data.qfrc_constraint[layout.qvel : layout.qvel + 3],
                 thrust_z=thrust * jax.numpy.asarray(data.xmat[layout.body_id])[2, 2],
                 outcome=monitor.outcome, center=monitor.center_distance,
@@ -154,6 +154,12 @@ def test_touchdown_on_a_heaving_pad(rollouts):
     assert log["contact_force"][window, 2].mean() == pytest.approx(expected, rel=0.1)
     assert log["outcome"][-1] == LandingOutcome.LANDED
     assert 0.0 <= log["center"][-1] < 0.3
+    # the pad velocity the classifier judges the touchdown by is the prescribed heave (geom and cvel data are
+    # those of the step's forward pass, at the step's start)
+    amp, omega = SCENARIOS["touchdown"][2:4]
+    t = np.arange(STEPS) * DT
+    np.testing.assert_allclose(log["pad_vel"][:, 2], amp * omega * np.cos(omega * t), atol=1e-4)
+    np.testing.assert_allclose(log["pad_vel"][:, :2], 0.0, atol=1e-6)
 
 
 def test_flying_never_touches_and_stays_undecided(rollouts):

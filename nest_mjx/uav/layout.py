@@ -15,7 +15,13 @@ from nest_mjx.uav.quadrotor import FOOT_GEOMS, UAV_BODY, QuadrotorParams
 
 
 class UavLayout:
-    """Addresses of the UAV's free joint, its foot geoms and the pad in one compiled model (static)."""
+    """Addresses of the UAV's free joint, its foot geoms and the pad in one compiled model (static).
+
+    `motion` reads qpos / qvel (now); the feet, the pad's pose and velocity read MuJoCo's
+    derived quantities (geom_xpos, cvel), which after `mjx.step` are those of the step's
+    forward pass, i.e. of its start, one step (5 ms) behind; feet and pad agree with
+    each other.
+    """
 
     def __init__(self, model: mujoco.MjModel, params: QuadrotorParams = QuadrotorParams(), pad_geom: str = PAD_GEOM) -> None:
         self.params = params

@@ -70,11 +70,12 @@ def pad_in_view(camera_pos: Array, pad_pos: Array, fov_deg: float, pad_radius: f
 
 
 def sample_start(key: Array, task: LandingTask, pad_pos: Array) -> StartPose:
-    """A start uniform over the task's distance x height box, bearing and yaw, given the pad centre (3,), world.
+    """A start given the pad centre (3,), world: uniform over the part of the task's distance x height box from
+    which the pad is in the RGB camera's view (`pad_in_view`), any bearing, any yaw.
 
-    Candidates whose pad is out of view (`pad_in_view` with the RGB camera) are
-    rejected; if every one of `_START_TRIES` is (probability < 1e-10 over a level sea),
-    the last one's distance is cut to the largest that is in view.
+    Rejection sampling over `_START_TRIES` candidates; if every one is out of view
+    (probability < 1e-10 with the pad near 1 m above the sea), the last one's distance is
+    cut to the largest in view (never below the task's minimum).
     """
     k_d, k_h, k_b, k_y = jax.random.split(key, 4)
     distance = jax.random.uniform(k_d, (_START_TRIES,), minval=task.start_distance[0], maxval=task.start_distance[1])
