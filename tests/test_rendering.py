@@ -250,11 +250,10 @@ def test_rays_straight_down_meet_the_deck_and_the_pad_at_their_heights():
     hull_y = 0.5 * CONFIG.geometry.vessel.hull.hull_spacing
     origins = np.array([[0.0, 0.0, 6.0], [1.0, hull_y, 6.0], [-1.0, -hull_y - 0.3, 6.0]], np.float32)  # pad, hull, hull edge
     down = jnp.array([[0.0, 0.0, -1.0]])
-    hits = [cast_solids(CONFIG.geometry, level, jnp.asarray(o), down) for o in origins]
-    np.testing.assert_allclose([float(h.t[0]) for h in hits], [6.0 - float(level.pad_pos[2]), 6.0 - deck, 6.0 - deck], atol=1e-5)
-    assert [int(h.material[0]) for h in hits] == [PAD, HULL, HULL]
-    for h in hits:
-        np.testing.assert_allclose(h.normal[0], [0.0, 0.0, 1.0], atol=1e-6)
+    hits = jax.jit(jax.vmap(lambda o: cast_solids(CONFIG.geometry, level, o, down)))(jnp.asarray(origins))
+    np.testing.assert_allclose(hits.t[:, 0], [6.0 - float(level.pad_pos[2]), 6.0 - deck, 6.0 - deck], atol=1e-5)
+    assert hits.material[:, 0].tolist() == [PAD, HULL, HULL]
+    np.testing.assert_allclose(hits.normal[:, 0], np.tile([0.0, 0.0, 1.0], (3, 1)), atol=1e-6)
 
 
 def test_the_default_sensors_are_the_landing_tasks():
