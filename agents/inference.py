@@ -19,7 +19,6 @@ the activation between layers and none after the last: the actor's deterministic
 action, rescaled from (-1, 1) to [low, high]. Computation is float32.
 """
 
-import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from typing import NoReturn
 
@@ -85,16 +84,9 @@ class Policy:
 
     @classmethod
     def load(cls, path: str) -> "Policy":
-        """Read and validate a policy file; ValueError naming the problem if it is malformed (OSError if unreadable)."""
-        try:
-            loaded = np.load(path, allow_pickle=False)
-            if not isinstance(loaded, np.lib.npyio.NpzFile):
-                raise ValueError("it holds a single array")
-            with loaded:
-                arrays = {k: loaded[k] for k in loaded.files}
-        except (ValueError, EOFError, zipfile.BadZipFile) as e:
-            raise ValueError(f"{path}: not a readable policy .npz ({e})") from e
-        return cls(arrays, str(path))
+        """Read and validate a policy file; one-line ValueError naming the file and the problem if it is truncated,
+        corrupted, of another format version or of an inconsistent architecture (OSError if it cannot be opened)."""
+        return cls(read_npz(path, "policy"), str(path))
 
     def save(self, path: str) -> None:
         """Write the policy file (numpy .npz, no pickled objects)."""
@@ -113,6 +105,25 @@ class Policy:
                 x = act(x)
         unit = np.tanh(x)
         return self.action_low + (unit + np.float32(1.0)) * np.float32(0.5) * (self.action_high - self.action_low)
+
+
+def read_npz(path: str, what: str) -> dict[str, np.ndarray]:
+    """Every array in the .npz file at path, pickles refused; OSError if it cannot be opened, else a one-line
+    ValueError `<path>: not a readable <what> .npz (<why>)` for whatever a torn or corrupted file makes fail.
+
+    Shared by the policy and the checkpoint loaders. A flipped data byte fails the zip member's CRC-32,
+    which zipfile checks as numpy reads each member to its end, so a corrupted file is refused, never half-read.
+    """
+    with open(path, "rb") as f:
+        try:
+            loaded = np.load(f, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise ValueError("it holds a single array, not a .npz archive")
+            with loaded:
+                return {k: loaded[k] for k in loaded.files}
+        except Exception as e:  # zipfile and numpy's header parser raise many kinds (BadZipFile, EOFError, TokenError...)
+            why = " ".join(f"{type(e).__name__}: {e}".split())
+            raise ValueError(f"{path}: not a readable {what} .npz ({why})") from e
 
 
 def _validated(arrays: Mapping[str, np.ndarray], where: str) -> dict[str, np.ndarray]:

@@ -29,7 +29,6 @@ good to 2^31 transitions.
 import dataclasses
 import json
 import math
-import zipfile
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -40,6 +39,7 @@ from brax.envs.base import Env, State
 
 from agents import normalizer
 from agents.atomic_file import write_atomically
+from agents.inference import read_npz
 from agents.replay import ReplayBuffer, Transition, insert, replay_init, sample
 from agents.sac import SACConfig, TrainState, explore_action, sac_init, sac_update
 
@@ -321,15 +321,14 @@ def load_checkpoint(path: str, template: PyTree) -> tuple[PyTree, dict]:
     template: a state of the same configuration (e.g. init_fn()), or its jax.eval_shape
     when it holds no typed PRNG keys.
     """
-    try:
-        with np.load(path, allow_pickle=False) as loaded:
-            arrays = {k: loaded[k] for k in loaded.files}
-    except (ValueError, EOFError, AttributeError, zipfile.BadZipFile) as e:
-        raise ValueError(f"{path}: not a readable checkpoint .npz ({e})") from e
+    arrays = read_npz(path, "checkpoint")
     version = arrays.pop(_VERSION_KEY, None)
-    if version is None or version.shape != () or int(version) != CHECKPOINT_VERSION:
+    if version is None or version.shape != () or version.dtype.kind not in "iu" or int(version) != CHECKPOINT_VERSION:
         raise ValueError(f"{path}: checkpoint version {version!r}; this loader reads {CHECKPOINT_VERSION}")
-    extra = json.loads(str(arrays.pop(_EXTRA_KEY, "{}")))
+    try:
+        extra = json.loads(str(arrays.pop(_EXTRA_KEY, "{}")))
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: the checkpoint's {_EXTRA_KEY} is not JSON ({e})") from e
 
     flat, treedef = jax.tree_util.tree_flatten_with_path(template)
     names = [jax.tree_util.keystr(p) for p, _ in flat]
