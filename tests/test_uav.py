@@ -80,21 +80,16 @@ def rollouts() -> dict[str, dict[str, np.ndarray]]:
             uav, wrench = uav_substep(uav, layout.motion(data), layout.accel(data), command, wind, 0.5, DT, CONFIG)
             data = mjx.step(mx, data.replace(xfrc_applied=layout.xfrc(wrench)))
             motion = layout.motion(data)
-            pad_pos, pad_rot = layout.pad_pose(data)
-            feet = layout.foot_positions(data)
-            truth = LandingTruth(
-                time=(i + 1) * DT, uav_pos=motion.pos, uav_vel=motion.vel, uav_quat=motion.quat, pad_pos=pad_pos,
-                pad_rot=pad_rot, pad_vel=layout.pad_velocity(data), feet=feet,
-                water_clearance=jnp.min(layout.check_points(data)[:, 2]), hull_strike=jnp.zeros((), bool),
-                marker_seen=jnp.ones((), bool),
+            truth = layout.truth(
+                data, (i + 1) * DT, jnp.min(layout.check_points(data)[:, 2]), jnp.zeros((), bool), jnp.ones((), bool)
             )
             monitor = monitor_update(monitor, truth, TASK, QUAD.foot_radius)
             thrust = QUAD.motor_constant * jnp.sum(uav.motors**2)
             log = dict(
                 pos=motion.pos, vel=motion.vel, tilt=tilt(motion.quat), est_pos=uav.nav.pos, est_vel=uav.nav.vel,
-                clearance=(feet - pad_pos) @ pad_rot[:, 2] - QUAD.foot_radius, pad_vel=layout.pad_velocity(data),
+                clearance=(truth.feet - truth.pad_pos) @ truth.pad_rot[:, 2] - QUAD.foot_radius, pad_vel=truth.pad_vel,
                 contact_force=data.qfrc_constraint[layout.qvel : layout.qvel + 3],
-                thrust_z=thrust * jax.numpy.asarray(data.xmat[layout.body_id])[2, 2],
+                thrust_z=thrust * data.xmat[layout.body_id][2, 2],
                 outcome=monitor.outcome, center=monitor.center_distance,
             )
             return (data, uav, monitor), log

@@ -11,6 +11,7 @@ from mujoco import mjx
 from nest_mjx.nest.mjcf import PAD_GEOM
 from nest_mjx.rotations import quat_from_rpy, quat_to_mat
 from nest_mjx.sensors.suite import BodyMotion
+from nest_mjx.uav.outcome import LandingTruth
 from nest_mjx.uav.quadrotor import FOOT_GEOMS, UAV_BODY, QuadrotorParams
 
 
@@ -66,6 +67,19 @@ class UavLayout:
         point, _ = self.pad_pose(data)
         cvel = data.cvel[self.pad_body]  # (angular, linear) about the root subtree's CoM, world axes
         return cvel[3:] + jnp.cross(cvel[:3], point - data.subtree_com[self.pad_root])
+
+    def truth(
+        self, data: mjx.Data, time: jax.Array, water_clearance: jax.Array, hull_strike: jax.Array, marker_seen: jax.Array
+    ) -> LandingTruth:
+        """The ground truth `outcome.monitor_update` judges, from `data` plus what the env measures itself:
+        the check points' lowest height above the wave surface, a hull strike, whether the marker is in view."""
+        motion = self.motion(data)
+        pad_pos, pad_rot = self.pad_pose(data)
+        return LandingTruth(
+            time=jnp.asarray(time, jnp.float32), uav_pos=motion.pos, uav_vel=motion.vel, uav_quat=motion.quat,
+            pad_pos=pad_pos, pad_rot=pad_rot, pad_vel=self.pad_velocity(data), feet=self.foot_positions(data),
+            water_clearance=water_clearance, hull_strike=hull_strike, marker_seen=marker_seen,
+        )
 
     def xfrc(self, wrench: jax.Array) -> jax.Array:
         """`xfrc_applied` (nbody, 6) holding the UAV's wrench and nothing else."""
