@@ -1,33 +1,92 @@
-"""Baseline stabilisers: both active baselines beat the locked platform in every sea state."""
+"""Stabilisers: every active one beats the locked platform in every sea state, and the shipped SAC policy and pid_ff
+beat the tuned pid in rough seas.
+
+One compiled rollout runs all five controllers side by side (a per-env switch, `_switch`), so the module costs one
+compilation. Against the tuned baselines (BENCHMARKS.md): rough Nest tilt pid 0.68, pid_ff 0.36, SAC 0.36 deg on
+the paper's trials (CPU, power-on sensors, 40 s warm-up), SAC 0.38 against pid 0.67 over 1000 trials (H100). On
+this module's short trials (12 s from power-on unscored, 8 s scored) the rough-sea ratio to pid measured 0.6
+(CPU); the test asks for < 0.8 x pid, a margin noise does not cross and that a broken feedforward sign, a policy
+that ignores its input or a pid_ff reduced to pid would. (Shorter warm-ups leave the filters cold: at 5 s + 10 s
+the ratios measured 0.73-0.75, too close to any bar.)
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from agents.inference import Policy
+from agents.jax_policy import apply_policy, policy_params
 from nest_mjx.rotations import mat_from_rpy
-from nest_mjx.control.stabilisers import levelling_setpoint
+from nest_mjx.control.stabilisers import baseline, levelling_setpoint, make_policy_stabiliser
 from nest_mjx.evaluation import trials
-from nest_mjx.evaluation.trials import run_trials
+from nest_mjx.evaluation.trials import default_simulator, rollout_metrics_jit, run_trials, sea_states
 
+ROOT = Path(__file__).resolve().parents[1]
 WINDS = np.repeat([2.0, 4.0, 6.0], 2)
 DIRECTIONS = np.tile([0.0, 67.5], 3)
 SEEDS = 100 + np.arange(6)
+WARMUP_S, SCORED_S = 12.0, 8.0
+CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")
+
+
+def _switch(sim):
+    """One stabiliser that is CONTROLLERS[i] by its per-env parameter i: the baselines at their tuned defaults,
+    sac the shipped weights/stabiliser.npz. Memory: the pid and pid_ff integrals."""
+    named = {name: baseline(name, sim) for name in CONTROLLERS[:-1]}
+    params, activation = policy_params(Policy.load(str(ROOT / "weights" / "stabiliser.npz")))
+    sac = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
+
+    def switch(which, obs, memory):
+        pid_integral, pid_ff_integral = memory
+        commands = [
+            named["locked"][0]((), obs, ())[0],
+            (pid := named["pid"][0](named["pid"][1], obs, pid_integral))[0],
+            named["feedforward"][0](named["feedforward"][1], obs, ())[0],
+            (pid_ff := named["pid_ff"][0](named["pid_ff"][1], obs, pid_ff_integral))[0],
+            sac(params, obs, ())[0],
+        ]
+        command = jax.tree.map(lambda *xs: jnp.select([which == i for i in range(len(xs))], xs), *commands)
+        return command, (pid[1], pid_ff[1])
+
+    return switch
 
 
 @pytest.fixture(scope="module")
 def results() -> dict[str, dict[str, np.ndarray]]:
-    return {c: run_trials(c, WINDS, DIRECTIONS, SEEDS, warmup_s=5.0, scored_s=15.0) for c in ("locked", "pid", "feedforward")}
+    sim = default_simulator()
+    n = len(SEEDS)
+    which = jnp.repeat(jnp.arange(len(CONTROLLERS)), n)
+    sea = sea_states(np.tile(WINDS, len(CONTROLLERS)), np.tile(DIRECTIONS, len(CONTROLLERS)), np.tile(SEEDS, len(CONTROLLERS)))
+    memory = (jnp.zeros(2, jnp.float32), jnp.zeros(2, jnp.float32))
+    dt = sim.config.control_dt
+    out = jax.device_get(rollout_metrics_jit(sim, _switch(sim), which, memory, sea, round(WARMUP_S / dt),
+                                             round(SCORED_S / dt), per_env_params=True))
+    assert not out["nonfinite"].any()
+    per = lambda key: np.degrees(out[key]).reshape(len(CONTROLLERS), n)  # noqa: E731
+    deck, nest = per("mean_deck_tilt"), per("mean_nest_tilt")
+    return {c: {"mean_deck_tilt_deg": deck[i], "mean_nest_tilt_deg": nest[i]} for i, c in enumerate(CONTROLLERS)}
 
 
 @pytest.mark.parametrize("wind", [2.0, 4.0, 6.0])
-@pytest.mark.parametrize("controller", ["pid", "feedforward"])
+@pytest.mark.parametrize("controller", ["pid", "feedforward", "pid_ff", "sac"])
 def test_active_stabilisers_reduce_nest_tilt(results, controller: str, wind: float) -> None:
     mask = WINDS == wind
     locked = results["locked"]["mean_nest_tilt_deg"][mask].mean()
     active = results[controller]["mean_nest_tilt_deg"][mask].mean()
     assert active < 0.9 * locked
+
+
+@pytest.mark.parametrize("controller", ["sac", "pid_ff"])
+def test_beats_the_tuned_pid_in_rough_seas(results, controller: str) -> None:
+    rough = WINDS == 6.0
+    pid = results["pid"]["mean_nest_tilt_deg"][rough].mean()
+    assert results[controller]["mean_nest_tilt_deg"][rough].mean() < 0.8 * pid, {
+        c: r["mean_nest_tilt_deg"][rough] for c, r in results.items()}
 
 
 def test_same_seas_for_every_controller(results) -> None:
@@ -37,10 +96,10 @@ def test_same_seas_for_every_controller(results) -> None:
 
 
 def test_trials_do_not_depend_on_batching(results, monkeypatch) -> None:
-    # CPU runs go in chunks (and pad the last one); seas and sensor noise come from each
-    # trial's own seed, so three trials in chunks of two match the six-trial batch.
+    # CPU runs go in chunks (and pad the last one); seas and sensor noise come from each trial's own seed, so three
+    # trials in chunks of two, through run_trials, match the same trials inside the five-controller batch.
     monkeypatch.setattr(trials, "CPU_CHUNK", 2)
-    chunked = run_trials("locked", WINDS[:3], DIRECTIONS[:3], SEEDS[:3], warmup_s=5.0, scored_s=15.0)
+    chunked = run_trials("locked", WINDS[:3], DIRECTIONS[:3], SEEDS[:3], warmup_s=WARMUP_S, scored_s=SCORED_S)
     for key in ("mean_deck_tilt_deg", "mean_nest_tilt_deg"):
         np.testing.assert_allclose(chunked[key], results["locked"][key][:3], rtol=1e-3)
 
