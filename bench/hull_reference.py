@@ -42,14 +42,15 @@ import os
 import sys
 import time
 
+import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from nest_mjx.vessel.hull import (  # noqa: E402
-    HullParams, _half_width, _keel_height, _unit_section, hull_mesh, hydrostatic_properties,
+    HullParams, _clip_flat, _half_width, _keel_height, _unit_section, hull_mesh, hydrostatic_properties,
 )
-from nest_mjx.vessel.hydrostatics import GRAVITY, RHO_WATER, DampingParams, clip_triangles  # noqa: E402
+from nest_mjx.vessel.hydrostatics import GRAVITY, RHO_WATER, DampingParams  # noqa: E402
 
 HEAVE_OFFSET_M = 0.03
 ROLL_OFFSET_DEG = 2.0
@@ -123,7 +124,7 @@ def _wetted_mesh(params: HullParams) -> tuple[np.ndarray, np.ndarray, float]:
     vertices, faces = hull_mesh(params, refine=MESH_REFINE)
     props = hydrostatic_properties(params, vertices, faces)
     tri = np.asarray(vertices, np.float64)[faces] - np.array([0.0, 0.0, props.waterline_z])
-    sub, _ = clip_triangles(tri.astype(np.float32), (-tri[..., 2]).astype(np.float32))
+    sub, _ = _clip_flat(jnp.asarray(tri, jnp.float32), jnp.float32(0.0))  # jitted, as hull_mesh compiled it
     sub = np.asarray(sub, np.float64).reshape(-1, 3, 3)
     area = 0.5 * np.cross(sub[:, 1] - sub[:, 0], sub[:, 2] - sub[:, 0])
     keep = np.linalg.norm(area, axis=1) > 1e-12

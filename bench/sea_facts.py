@@ -37,6 +37,9 @@ from waves.field import directional_variance  # noqa: E402
 from waves.spectra import OMEGA_C_FULLY_DEVELOPED, eckv, significant_wave_height  # noqa: E402
 
 K_FINE = np.logspace(-4, 3, 200_000).astype(np.float32)  # rad/m, where the spectrum's Hs is integrated
+# Each compiled once for all six rows (eager, their dozens of primitives would compile one by one).
+_spectrum_hs = jax.jit(lambda wind, omega_c: significant_wave_height(eckv(K_FINE, wind, omega_c), K_FINE))
+_grid_variance = jax.jit(directional_variance, static_argnums=0)
 
 
 def sea_row(name: str, omega_c: float | None = None, grid: WaveGrid = WaveGrid()) -> dict[str, float]:
@@ -44,9 +47,9 @@ def sea_row(name: str, omega_c: float | None = None, grid: WaveGrid = WaveGrid()
     wind = PRESETS[name]
     sea = make_sea_states(wind, 0.0, jax.random.PRNGKey(0), omega_c=omega_c)
     oc = float(sea.omega_c[0])
-    variance, tile = directional_variance(grid, sea)
+    variance, tile = _grid_variance(grid, sea)
     k_p = GRAVITY * oc**2 / wind**2
-    hs = float(significant_wave_height(eckv(K_FINE, wind, oc), K_FINE))
+    hs = float(_spectrum_hs(np.float32(wind), np.float32(oc)))
     hs_grid = 4.0 * math.sqrt(float(np.sum(np.asarray(variance, np.float64))))
     return {
         "u10_m_s": wind,
