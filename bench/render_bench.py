@@ -7,8 +7,9 @@ LiDAR: 6144 rays) with the episode's degradations applied, through
 `jax.vmap(render_all)` over a batch of envs, each with its own sea state (the rough
 preset's spectrum, own phases), time, UAV position (2-8 m from the pad, 6-12 m up, as
 the landing task starts) and yaw. It also times the sea patch alone (the mode sum on
-`RenderConfig.sea_nodes`^2 nodes, shared by the three sensors), so the split between
-the sea and the rest is visible. Compile time is reported apart; runs are best of 3.
+`RenderConfig.sea_nodes`^2 nodes, shared by the three sensors) and the ray casting
+(`surfaces`: the patch plus every ray against it and the solids), so the split
+between the sea, the casting and the shading + degradations is visible. Compile time is reported apart; runs are best of 3.
 Default batches: 1-64 on a CPU, 1-16384 on an accelerator.
 """
 
@@ -23,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from nest_mjx.rendering import RENDER_SUITES, RenderConfig, Sea, draw_degradation, render_all
+from nest_mjx.rendering import RENDER_SUITES, RenderConfig, Sea, draw_degradation, render_all, surfaces
 from nest_mjx.rendering.demo import design_scene
 from nest_mjx.rendering.render import patch_under
 from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
@@ -54,8 +55,10 @@ def bench(config: RenderConfig, batch: int) -> dict:
     scene, sea, pos, yaw, draws, keys = inputs(config, batch, jax.random.PRNGKey(0))
     render = jax.jit(jax.vmap(lambda *a: render_all(config, *a)))
     patch = jax.jit(jax.vmap(lambda s, p: patch_under(config, s, p).channels))
+    cast = jax.jit(jax.vmap(lambda *a: surfaces(config, *a)))
     compile_s, run_s = timed(render, scene, sea, pos, yaw, draws, keys)
     _, patch_s = timed(patch, sea, pos)
+    _, cast_s = timed(cast, scene, sea, pos, yaw)
     rays = config.rgb.size**2 + config.thermal.size**2 + config.lidar.rings * config.lidar.azimuths
     return {
         "batch": batch,
@@ -65,6 +68,8 @@ def bench(config: RenderConfig, batch: int) -> dict:
         "rays_per_s": batch * rays / run_s,
         "sea_patch_s": patch_s,
         "sea_patch_share": patch_s / run_s,
+        "cast_s": cast_s,
+        "cast_share": cast_s / run_s,
     }
 
 
@@ -86,14 +91,14 @@ def main() -> None:
     batches = args.batches or (CPU_BATCHES if device.platform == "cpu" else ACCELERATOR_BATCHES)
     config = RenderConfig(suite=RENDER_SUITES[args.suite], sea_nodes=args.sea_nodes)
     print(f"device: {device.device_kind} ({device.platform}), suite {args.suite}, sea patch {args.sea_nodes}^2, commit {_commit()}")
-    print(f"{'batch':>7} {'compile s':>10} {'render ms':>10} {'renders/s':>11} {'Mrays/s':>9} {'sea patch':>10}")
+    print(f"{'batch':>7} {'compile s':>10} {'render ms':>10} {'renders/s':>11} {'Mrays/s':>9} {'sea patch':>10} {'casting':>8}")
     rows = []
     for batch in batches:
         row = bench(config, batch)
         rows.append(row)
         print(
             f"{batch:>7} {row['compile_s']:>10.2f} {1e3 * row['render_s']:>10.2f} {row['renders_per_s']:>11.1f} "
-            f"{row['rays_per_s'] / 1e6:>9.2f} {100 * row['sea_patch_share']:>9.0f}%"
+            f"{row['rays_per_s'] / 1e6:>9.2f} {100 * row['sea_patch_share']:>9.0f}% {100 * row['cast_share']:>7.0f}%"
         )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
