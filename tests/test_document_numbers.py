@@ -165,6 +165,12 @@ def test_readme_calibration_is_the_record(calibration) -> None:
            [what_if["5 m hull, fully developed seas"][p] for p in PRESETS])
 
 
+def test_sea_state_docstring_quotes_the_fully_developed_what_if(calibration) -> None:
+    what_if = calibration["scale_sweep"]["what_ifs_deck_tilt_deg"]["5 m hull, fully developed seas"]
+    _check("waves/sea_state.py", rf"5 m hull tilts {NUMBER} deg in rough seas against the paper's {NUMBER}",
+           [what_if["rough"], calibration["paper"]["rough"]])
+
+
 def test_hull_docstring_quotes_the_sweep(calibration, seas) -> None:
     sweep = calibration["scale_sweep"]["deck_tilt_deg"]
     _check("nest_mjx/vessel/hull.py", rf"the calm sea's {NUMBER} m waves", [seas["fetch_limited"]["calm"]["peak_wavelength_m"]])

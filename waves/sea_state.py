@@ -9,8 +9,9 @@ Wave age: the presets, the paper's trials and the sampler's default are fetch-li
 seas, Omega_c from ECKV's fetch law over `FETCH_M` = 100 km of open water (a coastal
 sea: calm 0.85, moderate 0.90, rough 1.0), not the fully developed 0.84 that a 6 m/s
 wind needs ~350 km and half a day to build. This is the sea-side half of the deck-tilt
-calibration (README, "Calibration"): with fully developed seas the locked deck of the
-5 m hull tilts 3.8 deg in rough seas against the paper's 2.97.
+calibration (README, "Calibration"; a fit to the paper's deck tilts, not a validation): with
+fully developed seas the locked deck of the 5 m hull tilts 3.60 deg in rough seas against the
+paper's 2.97 (bench/results/calibration/deck.json, by `bench/calibrate_deck.py --record`).
 """
 
 from __future__ import annotations
