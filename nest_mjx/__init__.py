@@ -1,7 +1,7 @@
-"""The Nest USV simulator and its evaluation: vessel, 3-RPU Nest, sensors, controllers, Brax envs.
+"""The Nest USV simulator and its evaluation: vessel, 3-RPU Nest, sensors, controllers, UAV, Brax envs.
 
 Subpackages by concern, lowest first; a module imports only from its own subpackage and
-those listed before it (tests/test_import_graph.py checks this):
+those listed before it (tests/test_layout.py checks this):
 
   rotations, cli  shared math and command-line plumbing (no simulator imports)
   nest/         the 3-RPU platform: kinematics, leg drivers, its MJCF
@@ -13,7 +13,10 @@ those listed before it (tests/test_import_graph.py checks this):
   envs/         Brax environments, one per file; `import nest_mjx` registers them with Brax
                 (lazily, importing no jax: nest_mjx/envs/__init__.py says how)
   evaluation/   trials, metrics, the paper's table and reports
-  uav/          the quadrotor (coming: the UAV issue)
+  rendering/    the UAV's RGB, thermal and LiDAR: a JAX ray caster over the pad, the hull
+                and the wave surface, the marker, per-episode degradations
+  uav/          the quadrotor: airframe, its own sensors and estimator, flight controller,
+                wind and gusts, the landing task and its outcomes
 
 Outside: `waves` (the ocean) is imported here and never imports nest_mjx; `agents`
 never imports nest_mjx; only train.py, eval.py and bench/ join the three.
