@@ -9,8 +9,8 @@
   the accelerometer minus the world acceleration that the GNSS velocity shows
   (differenced between fixes, held), rotated into the body: PX4 attitude_estimator_q's
   ATT_ACC_COMP. Without it a hover drifts at metres in 10 s. Unfiltered: its lag, not
-  its noise, is what costs (measured: a 0.3 s low-pass triples the velocity error of a
-  1.4 m/s step command; the Mahony loop averages the noise).
+  its noise, is what costs (measured: a 0.3 s low-pass makes the rms velocity error of a
+  1.4 m/s step command 4x larger; the Mahony loop averages the noise).
 - Position and velocity: a third-order complementary filter per world axis (ArduCopter's
   pre-EKF AP_InertialNav: time constants 2.5 s horizontal, 5 s vertical), driven by the
   accelerometer rotated into the world frame with the estimated attitude, corrected by

@@ -113,7 +113,7 @@ class QuadrotorParams:
 #: Contact of a foot with the pad: solref time constant 0.01 s (2 physics steps at 200 Hz,
 #: MuJoCo's stiffest stable setting), critically damped; impedance 0.95-0.99 over 1 mm.
 #: Measured on a 0.6 m/s descent onto a pad heaving 0.15 m at 3 s, rotors spooled down
-#: on it: 2.5 mm deepest penetration (tests/test_uav.py).
+#: on it: 2.2-3.9 mm deepest penetration over 8 seeds (tests/test_uav.py).
 FOOT_SOLREF = (0.01, 1.0)
 FOOT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 
