@@ -144,6 +144,24 @@ def test_calibration_record_is_of_the_current_settings(calibration) -> None:
     assert set(calibration["scale_sweep"]["what_ifs_deck_tilt_deg"]) == set(calibrate_deck.RECORD_WHAT_IFS)
 
 
+def test_the_texts_name_the_records_commits(calibration, hull_record) -> None:
+    assert _quoted("README.md", r"measured on the CPU, code at commit `([0-9a-f]{7})`\): mean deck tilt") == [
+        calibration["commit"][:7]]
+    assert _quoted("README.md", r"`python bench/hull_reference.py`, CPU, commit `([0-9a-f]{7})`") == [
+        hull_record["commit"][:7]]
+    assert _quoted("BENCHMARKS.md", r"code at commit `([0-9a-f]{7})`, `python bench/hull_reference.py`") == [
+        hull_record["commit"][:7]]
+
+
+def test_readme_hull_geometry_is_the_hull(hull) -> None:
+    from nest_mjx.vessel.hull import HullParams
+
+    p = HullParams()
+    _check("README.md", rf"a {NUMBER} m x {NUMBER} m twin-hull catamaran, {NUMBER} kg in all, demihulls {NUMBER} m "
+           rf"wide on {NUMBER} m centres, multi-chine sections \({NUMBER} triangles\)",
+           [p.length, p.beam_overall, p.mass, p.hull_beam, p.hull_spacing, hull["triangles"]])
+
+
 def test_readme_calibration_is_the_record(calibration) -> None:
     trials = calibration["paper_trials"]
     _check("README.md", rf"mean deck tilt {NUMBER} / {NUMBER} / {NUMBER} deg for calm / moderate / rough against "
