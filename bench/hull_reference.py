@@ -28,7 +28,8 @@ Simulator: free decay in flat water (wave amplitudes zeroed, no wind, position h
 Nest locked), released from rest 3 cm high and heeled 2 deg, 12 s at 200 Hz; the period is
 the mean spacing of the zero crossings, the damping ratio from the logarithmic decrement of
 successive peaks; once as built and once with the hull damping removed.
-About a minute on a CPU (two MJX compiles); tests/test_hull_reference.py checks the record
+A few minutes on a 2-core CPU (two MJX compiles; the record keeps its wall time);
+tests/test_document_numbers.py recomputes the reference half, checks the record's settings fingerprint
 against the code and the docs against the record.
 """
 

@@ -14,7 +14,7 @@ directional variance), and the share of Hs the tile loses.
 Hull: the default vessel's flat-water hydrostatics from its mesh (`hydrostatic_properties`)
 and its undamped natural periods without added mass (`natural_periods`).
 
-Cheap (a second or two on a CPU): tests/test_document_numbers.py recomputes every number and
+Cheap (a few seconds on a CPU): tests/test_document_numbers.py recomputes every number and
 checks the text against it.
 """
 
