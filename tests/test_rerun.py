@@ -61,7 +61,7 @@ def test_the_expected_entities_are_there(recorded) -> None:
     static = {entity for entity, is_static in recorded.chunks if is_static}
     joints = {f"/transforms/{recorded.sim.model.joint(j).name}" for j in range(recorded.sim.model.njnt)}
     series = {"/series/tilt/deck", "/series/tilt/nest", "/series/legs", "/series/actions", "/series/thrust"}
-    assert temporal == joints | series | {"/sea"}
+    assert temporal == joints | series | {"/sea", "/thrusters"}
     assert {"/wind", "/sea", "/model/nest_usv/visual_geometries/hull/geom_0",
             "/model/nest_usv/visual_geometries/nest_plate/pad"} <= static
     hull = recorded.chunks[("/model/nest_usv/visual_geometries/hull/geom_0", True)]

@@ -7,6 +7,7 @@ On the `sim_time` timeline (s from sensor power-on), at the control rate unless 
 - `/sea`: the sea patch around the vessel (`sea_mesh`, `SeaPatch.rate_hz`): static triangles,
   per-frame vertices and normals;
 - `/wind`: the wind as a static arrow (a trial's wind is steady);
+- `/thrusters`: each thruster's commanded force as an arrow at its site, in the hull's frame;
 - `/series/tilt/{deck,nest}` (deg), `/series/legs` (m), `/series/actions` (rate commands in
   [-1, 1]), `/series/thrust` (N).
 The recording's `trial` property holds the conditions and the metrics printed for it.
@@ -23,6 +24,7 @@ import os
 import tempfile
 from typing import Callable, NamedTuple
 
+import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
@@ -30,13 +32,14 @@ from rerun.mjcf import MjcfTree
 
 from nest_mjx.evaluation.trajectory import Trajectory
 from nest_mjx.sim.simulator import Simulator
-from nest_mjx.vessel.mjcf import THRUSTERS
+from nest_mjx.vessel.mjcf import HULL_BODY, THRUSTERS
 from nest_mjx.visualisation.model import model_spec
 from nest_mjx.visualisation.sea_mesh import SeaPatch, sea_frames
 
 TIMELINE = "sim_time"
 MODEL = "model"
 WIND_ARROW_M_PER_MS = 0.5  # arrow length per m/s of wind
+THRUST_ARROW_M_PER_N = 1.5 / 600.0  # a thruster at full thrust (600 N) draws 1.5 m
 SERIES = {  # entity -> (view title, line names)
     "series/tilt/deck": ("tilt (deg)", ["deck"]),
     "series/tilt/nest": ("tilt (deg)", ["Nest"]),
@@ -91,6 +94,21 @@ def log_wind(rec: rr.RecordingStream, replay: Replay) -> None:
             rr.CoordinateFrame("world"), static=True)
 
 
+def log_thrusters(rec: rr.RecordingStream, replay: Replay) -> None:
+    """Every thruster's command as an arrow from its site along its force axis (hull frame), every step."""
+    model = replay.sim.model
+    sites = [model.site(name).id for name in THRUSTERS]
+    axes = np.zeros((len(sites), 3))
+    for i, (site, name) in enumerate(zip(sites, THRUSTERS, strict=True)):
+        mujoco.mju_rotVecQuat(axes[i], model.actuator(name).gear[:3], model.site_quat[site])
+    thrust = np.asarray(replay.trajectory.frames.thrust)  # (steps, thrusters), N
+    vectors = THRUST_ARROW_M_PER_N * thrust[:, :, None] * axes[None]
+    rec.log("thrusters", rr.Arrows3D.from_fields(origins=model.site_pos[sites], colors=[(240, 140, 30)]),
+            rr.CoordinateFrame(HULL_BODY), static=True)
+    rec.send_columns("thrusters", indexes=[replay.times()],
+                     columns=rr.Arrows3D.columns(vectors=vectors.reshape(-1, 3)).partition([len(sites)] * len(thrust)))
+
+
 def log_series(rec: rr.RecordingStream, replay: Replay) -> None:
     """Deck and Nest tilt, leg lengths, actions and thruster commands, one row per control step."""
     f = replay.trajectory.frames
@@ -102,7 +120,7 @@ def log_series(rec: rr.RecordingStream, replay: Replay) -> None:
 
 
 Part = Callable[[rr.RecordingStream, Replay], None]
-PARTS: tuple[Part, ...] = (log_model, log_sea, log_wind, log_series)
+PARTS: tuple[Part, ...] = (log_model, log_sea, log_wind, log_thrusters, log_series)
 
 
 def blueprint(tree: MjcfTree) -> rrb.Blueprint:
@@ -150,4 +168,4 @@ def record_trial(sim: Simulator, trajectory: Trajectory, *, path: str | None = N
 
 
 __all__ = ["PARTS", "Part", "Replay", "SERIES", "TIMELINE", "blueprint", "log_model", "log_sea", "log_series",
-           "log_wind", "record_trial"]
+           "log_thrusters", "log_wind", "record_trial"]
