@@ -27,10 +27,13 @@ import signal
 import sys
 import threading
 import time
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
 from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_float, positive_int, seed
+
+if TYPE_CHECKING:  # jax-heavy: imported once the input is known to be good
+    from agents.sac_train import SACTrainConfig
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (docs/xla_cpu_batch_hang.py)
@@ -103,7 +106,7 @@ def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, st
     return settings, folder
 
 
-def _train_config(settings: dict):
+def _train_config(settings: dict) -> SACTrainConfig:
     from agents.sac import SACConfig
     from agents.sac_train import SACTrainConfig
 
@@ -124,7 +127,7 @@ def _train_config(settings: dict):
     )
 
 
-def _code_differences(recorded: dict, config) -> list[str]:
+def _code_differences(recorded: dict, config: SACTrainConfig) -> list[str]:
     """`field: recorded -> now` where the training config this code builds differs from the one in config.json.
 
     Another version of the code (other hyperparameters, another network) would continue a checkpoint
@@ -162,7 +165,7 @@ def _plot(rows: list[dict], folder: str) -> str | None:
     ax.set_xlabel("wall time (s)")
     ax.set_ylabel("training efficacy (%)")
     ax.set_title("SAC deck stabiliser")
-    fig.savefig(os.path.join(folder, "learning_curve.png"), dpi=100)
+    write_atomically(os.path.join(folder, "learning_curve.png"), lambda f: fig.savefig(f, format="png", dpi=100), "wb")
     plt.close(fig)
     return None
 
@@ -315,9 +318,9 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGINT, previous_handler)
     try:
         save()
+        skipped = _plot(rows, folder)
     except OSError as err:
         return _write_failed(err, folder, saved_epochs, log)
-    skipped = _plot(rows, folder)
     if skipped:
         say(skipped)
     say(f"done in {time.perf_counter() - start:.0f} s (compile included); policy at {os.path.join(folder, 'policy.npz')}")

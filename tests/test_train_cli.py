@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -34,7 +35,7 @@ def _run(script: str, *args: str, env: dict[str, str] | None = None) -> subproce
 @pytest.mark.parametrize(
     "args",
     [["--sea", "stormy"], ["--envs", "0"], ["--steps", "-5"], ["--seed", "x"], ["--resume", "/nonexistent/run"],
-     ["--envs", "256"], ["--max-minutes", "0"], ["--sensors", "perfect"]],
+     ["--envs", "256"], ["--max-minutes", "0"], ["--sensors", "perfect"], ["--checkpoint-every", "-1"]],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     proc = _run("train.py", *args)
@@ -177,11 +178,23 @@ def _assert_bitwise_equal(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) ->
         assert a[k].tobytes() == b[k].tobytes(), f"{k} differs"
 
 
+@pytest.fixture(scope="module")
+def stopped_in_epoch_2(trainer, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The toy run stopped by a Ctrl-C while the host waits for epoch 2's metrics (shared: copy it before use)."""
+    folder = tmp_path_factory.mktemp("stopped") / "run"
+    assert trainer(*TOY_ARGS, "--out", str(folder), ctrl_c=(2, "wait")) == 130
+    return folder
+
+
 @pytest.mark.parametrize("where", ["wait", "dispatch"])
-def test_ctrl_c_then_resume_equals_the_uninterrupted_run(run_folder: Path, trainer, tmp_path: Path, where: str) -> None:
+def test_ctrl_c_then_resume_equals_the_uninterrupted_run(run_folder: Path, trainer, tmp_path: Path, where: str,
+                                                         request: pytest.FixtureRequest) -> None:
     # run_folder: the same run uninterrupted, in a process of its own.
     folder = tmp_path / "interrupted"
-    assert trainer(*TOY_ARGS, "--out", str(folder), ctrl_c=(2, where)) == 130
+    if where == "wait":
+        shutil.copytree(request.getfixturevalue("stopped_in_epoch_2"), folder)
+    else:
+        assert trainer(*TOY_ARGS, "--out", str(folder), ctrl_c=(2, where)) == 130
     # The epoch in flight finished and was logged: the checkpoint is the state after the last row.
     stopped = _rows(folder)
     assert [r["epoch"] for r in stopped] == ["1", "2"]
@@ -322,23 +335,25 @@ def _temporaries(folder: Path) -> list[str]:
 
 
 def test_kills_and_a_full_disk_then_resume_equal_the_uninterrupted_run(
-    run_folder: Path, trainer, tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+    run_folder: Path, stopped_in_epoch_2: Path, trainer, tmp_path: Path, capsys: pytest.CaptureFixture,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     import agents.atomic_file as atomic_file
 
-    # run_folder: the same run uninterrupted. Each kill is os._exit(137) at a fault point (agents/atomic_file.py).
+    # run_folder: the same run uninterrupted. Each kill is os._exit(137) at a fault point (agents/atomic_file.py),
+    # from the checkpoint after epoch 2 of 3 on.
     folder = tmp_path / "killed"
-    crash = atomic_file.CRASH_ENV
-    # 1. Killed with epoch 2 in flight: the checkpoint after epoch 1 stands (less than one interval lost).
-    proc = _run("train.py", *TOY_ARGS, "--out", str(folder), "--checkpoint-every", "0", env={crash: "epoch:2"})
+    shutil.copytree(stopped_in_epoch_2, folder)
+    crash, exported = atomic_file.CRASH_ENV, (folder / "policy.npz").read_bytes()
+    # 1. Killed with epoch 3 in flight: the checkpoint after epoch 2 stands (less than one interval lost).
+    proc = _run("train.py", "--resume", str(folder), env={crash: "epoch:1"})
     assert proc.returncode == 137, proc.stderr[-2000:]
-    assert _steps(folder) == 200
-    # 2. Resumed, then killed writing the final export: the checkpoint is the finished run's, the policy the
-    # previous export, whole.
-    proc = _run("train.py", "--resume", str(folder), "--checkpoint-every", "0", env={crash: "policy-write:2"})
+    assert _steps(folder) == 400 and "resuming after epoch 2 (400 steps)" in proc.stdout
+    # 2. Resumed, then killed writing the export: the checkpoint is the finished run's, the policy the last
+    # export, byte for byte.
+    proc = _run("train.py", "--resume", str(folder), env={crash: "policy-write:1"})
     assert proc.returncode == 137, proc.stderr[-2000:]
-    assert _steps(folder) == 600 and "resuming after epoch 1 (200 steps)" in proc.stdout
-    assert Policy.load(str(folder / "policy.npz")).arrays["w0"].tobytes() != _arrays(run_folder / "policy.npz")["w0"].tobytes()
+    assert _steps(folder) == 600 and (folder / "policy.npz").read_bytes() == exported
     # 3. Killed writing a checkpoint: the one before is byte for byte intact; the temporary file is left behind.
     finished = (folder / "checkpoint.npz").read_bytes()
     proc = _run("train.py", "--resume", str(folder), env={crash: "checkpoint-write:1"})
