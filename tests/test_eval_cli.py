@@ -204,6 +204,7 @@ def test_tables_say_what_the_spread_is(eval_cli, fake_trials, capsys) -> None:
     for table in (summary, quadrants):
         assert "± = half-width of the 95 % confidence interval of the mean" in table
     assert "(x) = the paper's mean of its 5 trials" in summary
+    assert "were fitted to the paper's deck tilts" in summary  # calibration is not validation
 
 
 def test_summary_ci_is_student_t(eval_cli, fake_trials, tmp_path: Path) -> None:

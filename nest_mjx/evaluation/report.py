@@ -225,11 +225,14 @@ def format_trial_table(records: Sequence[Mapping[str, object]], paper: Sequence[
         ]
         for rec, p in zip(records, paper, strict=True)
     ]
-    return _render(header, rows)
+    return _render(header, rows) + f"\n{CALIBRATION_FOOTNOTE}"
 
 
 #: The line under every table with a `±`: what the spread is.
 CI_FOOTNOTE = "± = half-width of the 95 % confidence interval of the mean (Student t over the finite trials)"
+#: The line under every table with the paper's deck tilts beside ours: that agreement was fitted, not predicted.
+CALIBRATION_FOOTNOTE = ("platform (deck) tilt: the hull size, the pressure decay and the fetch law were fitted to the "
+                        "paper's deck tilts (README, Calibration), so agreement there is by construction")
 
 
 def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str, Mapping[str, float]]) -> str:
@@ -245,7 +248,7 @@ def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str
             for col, (_, _, dec) in _COLUMNS.items()
         ]
         rows.append([name, f"{s['wind_speed']:.1f}", trials, *cells])
-    return _render(header, rows) + f"\n{CI_FOOTNOTE}; (x) = the paper's mean of its 5 trials"
+    return _render(header, rows) + f"\n{CI_FOOTNOTE}; (x) = the paper's mean of its 5 trials\n{CALIBRATION_FOOTNOTE}"
 
 
 #: The quadrant table's columns: (metric, header, decimals).
