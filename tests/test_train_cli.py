@@ -243,11 +243,13 @@ def _copy_run(run_folder: Path, to: Path) -> Path:
 
 
 def _one_line_refusal(trainer, capsys: pytest.CaptureFixture, folder: Path) -> str:
-    """train.py --resume folder in this process: it must exit 2 with one line; that line."""
+    """train.py --resume folder in this process: it must exit 2 with one line, writing nothing; that line."""
+    before = _snapshot(folder)
     with pytest.raises(SystemExit) as exit_:
         trainer("--resume", str(folder))
     err = capsys.readouterr().err
     assert exit_.value.code == 2 and len(err.splitlines()) == 1 and err.startswith("train.py: "), err
+    assert _snapshot(folder) == before
     return err
 
 
@@ -319,11 +321,9 @@ class _ReadOnly:
 def test_a_read_only_run_folder_is_one_line_before_training(run_folder: Path, trainer, tmp_path: Path,
                                                            capsys: pytest.CaptureFixture) -> None:
     folder = _copy_run(run_folder, tmp_path / "read-only")
-    before = _snapshot(folder)
     with _ReadOnly(folder):
         err = _one_line_refusal(trainer, capsys, folder)
     assert "cannot write the run folder" in err and str(folder) in err
-    assert _snapshot(folder) == before
 
 
 def _steps(folder: Path) -> int:
