@@ -14,9 +14,11 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from nest_mjx.sim.low_level import Command
 from nest_mjx.sim.simulator import SimState, Simulator
+from nest_mjx.vessel.mjcf import THRUSTERS
 from waves import SeaState
 
 
@@ -27,7 +29,7 @@ class TrialFrame(NamedTuple):
     qpos: jax.Array  # (nq,) MuJoCo generalised positions: free joints as pos + wxyz quaternion
     leg_lengths: jax.Array  # (3,) m, the slide encoders
     actions: jax.Array  # (2,) the stabiliser's roll-rate, pitch-rate commands in [-1, 1]
-    thrust: jax.Array  # (4,) N, the position hold's thruster commands (bow, stern, port, starboard)
+    thrust: jax.Array  # (4,) N, the position hold's thruster commands (`THRUSTERS`: bow, stern, port, starboard)
     deck_tilt: jax.Array  # () rad, ground truth
     nest_tilt: jax.Array  # () rad, ground truth
 
@@ -50,7 +52,7 @@ def trial_frame(sim: Simulator, state: SimState, command: Command, tilts: tuple[
         qpos=data.qpos,
         leg_lengths=sim.layout.leg_lengths(data),
         actions=pick(command.platform_rate),
-        thrust=data.ctrl[: data.ctrl.shape[0] - sim.layout.slide_qpos.size],  # ctrl = (thrusts, leg targets)
+        thrust=data.ctrl[np.array([sim.model.actuator(name).id for name in THRUSTERS])],
         deck_tilt=pick(tilts[0]),
         nest_tilt=pick(tilts[1]),
     )
