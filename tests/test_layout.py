@@ -17,8 +17,8 @@ NEST_MJX_ALLOWED: dict[str, set[str]] = {
     "vessel": {"rotations", "nest", "waves"},
     "sensors": {"rotations", "waves"},
     "sim": {"rotations", "nest", "vessel", "sensors", "waves"},
-    "control": {"rotations", "nest", "vessel", "sensors", "sim", "waves"},
-    "envs": {"rotations", "nest", "vessel", "sensors", "sim", "control", "waves"},
+    "control": {"rotations", "nest", "vessel", "sensors", "sim", "uav", "waves"},  # uav: the landers' twist commands
+    "envs": {"rotations", "nest", "vessel", "sensors", "sim", "control", "uav", "rendering", "waves"},
     "evaluation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "waves"},
     "uav": {"rotations", "nest", "vessel", "sensors", "sim", "waves"},
     "rendering": {"rotations", "nest", "vessel", "waves"},  # the UAV's cameras and LiDAR: scene geometry + the sea

@@ -1,4 +1,4 @@
-"""Brax environments, one per file (MuJoCo Playground style): `nest_stabiliser` now, the landing env next.
+"""Brax environments, one per file (MuJoCo Playground style): `nest_stabiliser` and `nest_landing`.
 
 Envs build on `sim` and `control`; `evaluation` does not import them.
 
@@ -22,6 +22,7 @@ from typing import Any, Callable
 #: Each env's Brax name -> (its module, its class).
 ENVS: dict[str, tuple[str, str]] = {
     "nest_stabiliser": ("nest_mjx.envs.stabiliser", "NestStabiliserEnv"),
+    "nest_landing": ("nest_mjx.envs.landing", "NestLandingEnv"),
 }
 
 _BRAX_ENVS = "brax.envs"

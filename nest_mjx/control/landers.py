@@ -1,0 +1,101 @@
+"""The landers' interface (discrete actions -> twist commands) and the scripted reference lander on ground truth.
+
+Actions (`ACTIONS`, index = action id): velocities in the UAV's heading frame (x along
+its nose, y to port, z up; rotated into the world with the UAV's own estimated yaw,
+since its cameras turn with it), m/s and rad/s; every action sets the whole twist, so
+"descend" also stops any horizontal motion.
+
+    0 hold             ( 0,    0,    0,   0  )
+    1 forward / 2 back (+-1.0, 0,    0,   0  )   coarse approach
+    3 left / 4 right   ( 0,   +-1.0, 0,   0  )
+    5 forward_slow / 6 back_slow  (+-0.3, 0, 0, 0)   fine alignment
+    7 left_slow / 8 right_slow    (0, +-0.3, 0, 0)
+    9 descend          ( 0,    0,  -1.0,  0  )
+   10 descend_slow     ( 0,    0,  -0.4,  0  )   flare and touchdown
+   11 ascend           ( 0,    0,  +1.0,  0  )
+   12 yaw_left / 13 yaw_right  (0, 0, 0, +-0.5)
+
+The scripted lander (`scripted_lander`) is the upper reference: it reads the env's
+privileged truth (`info["truth"]`), never available to a deployed policy.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import jax
+import jax.numpy as jnp
+
+from nest_mjx.uav.flight_controller import TwistCommand
+
+#: (name, (vx, vy, vz, yaw rate)) per action id, heading frame (see the module docstring).
+ACTIONS: tuple[tuple[str, tuple[float, float, float, float]], ...] = (
+    ("hold", (0.0, 0.0, 0.0, 0.0)),
+    ("forward", (1.0, 0.0, 0.0, 0.0)),
+    ("back", (-1.0, 0.0, 0.0, 0.0)),
+    ("left", (0.0, 1.0, 0.0, 0.0)),
+    ("right", (0.0, -1.0, 0.0, 0.0)),
+    ("forward_slow", (0.3, 0.0, 0.0, 0.0)),
+    ("back_slow", (-0.3, 0.0, 0.0, 0.0)),
+    ("left_slow", (0.0, 0.3, 0.0, 0.0)),
+    ("right_slow", (0.0, -0.3, 0.0, 0.0)),
+    ("descend", (0.0, 0.0, -1.0, 0.0)),
+    ("descend_slow", (0.0, 0.0, -0.4, 0.0)),
+    ("ascend", (0.0, 0.0, 1.0, 0.0)),
+    ("yaw_left", (0.0, 0.0, 0.0, 0.5)),
+    ("yaw_right", (0.0, 0.0, 0.0, -0.5)),
+)
+ACTION_IDS: dict[str, int] = {name: i for i, (name, _) in enumerate(ACTIONS)}
+_TABLE = jnp.asarray([twist for _, twist in ACTIONS], jnp.float32)
+
+
+def twist_command(action: jax.Array, yaw: jax.Array) -> TwistCommand:
+    """The world-frame twist of a discrete action id (), given the UAV's estimated yaw () (rad)."""
+    row = _TABLE[jnp.clip(jnp.asarray(action, jnp.int32), 0, len(ACTIONS) - 1)]
+    c, s = jnp.cos(yaw), jnp.sin(yaw)
+    vel_xy = jnp.stack([c * row[0] - s * row[1], s * row[0] + c * row[1]])
+    return TwistCommand(vel_xy=vel_xy, vel_z=row[2], yaw_rate=row[3])
+
+
+# --- the scripted lander on ground truth ------------------------------------------------------
+STAND_HEIGHT = 0.1  # m: the UAV's centre above the pad with its feet on it (QuadrotorParams feet)
+LEAD_S = 0.6  # s: the offset is judged where it will be, given the relative velocity (the velocity loop's lag)
+FAST_BEYOND = 0.5  # m of predicted offset along an axis: coarse moves beyond, fine moves within
+FLARE_HEIGHT = 1.0  # m of feet above the pad: below it, descend slowly
+TOUCHDOWN_LIMIT = 0.8  # m/s: descend slowly only while its speed plus the pad's climb rate stay below this
+
+
+def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slow: str) -> jax.Array:
+    big = jnp.abs(offset) > FAST_BEYOND
+    return jnp.where(offset > 0, jnp.where(big, ACTION_IDS[fast], ACTION_IDS[slow]),
+                     jnp.where(big, ACTION_IDS[back_fast], ACTION_IDS[back_slow]))
+
+
+def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
+    """One env's action id () from the env's truth (`pad_offset`, `rel_vel` in the heading frame, `pad_vel` world).
+
+    Move over the pad (the axis with the larger predicted offset first, coarse far away,
+    fine near), descend once within a cone of tolerance (0.15 m + 10 % of the height), fast
+    down to `FLARE_HEIGHT` and slowly below it, holding instead while the pad climbs so
+    fast that a slow descent would touch down harder than `TOUCHDOWN_LIMIT`. On the pad it
+    keeps commanding the slow descent, which lets the flight controller spool down.
+    """
+    offset, rel_vel = truth["pad_offset"], truth["rel_vel"]
+    height = -offset[2] - STAND_HEIGHT
+    predicted = offset[:2] - LEAD_S * rel_vel[:2]
+    tolerance = 0.15 + 0.1 * jnp.maximum(height, 0.0)
+    aligned = jnp.all(jnp.abs(predicted) <= tolerance)
+    along_x = jnp.abs(predicted[0]) >= jnp.abs(predicted[1])
+    move = jnp.where(
+        along_x,
+        _axis_move(predicted[0], "forward", "forward_slow", "back", "back_slow"),
+        _axis_move(predicted[1], "left", "left_slow", "right", "right_slow"),
+    )
+    slow_ok = -ACTIONS[ACTION_IDS["descend_slow"]][1][2] + jnp.maximum(truth["pad_vel"][2], 0.0) < TOUCHDOWN_LIMIT
+    down = jnp.where(height > FLARE_HEIGHT, ACTION_IDS["descend"],
+                     jnp.where(slow_ok, ACTION_IDS["descend_slow"], ACTION_IDS["hold"]))
+    on_pad = height < 0.03
+    return jnp.where(on_pad, ACTION_IDS["descend_slow"], jnp.where(aligned, down, move)).astype(jnp.int32)
+
+
+__all__ = ["ACTIONS", "ACTION_IDS", "STAND_HEIGHT", "scripted_lander", "twist_command"]

@@ -1,0 +1,135 @@
+"""`nest_landing`: reset and step under jit, an observation without truth, the scripted lander landing in a calm
+sea, and a UAV dropped into the water.
+
+One module-scoped env and two compiles (the batched reset and the batched step with the lander inside), shared by
+every test; the episodes run as a Python loop over the compiled step. CPU-sized and short, and honest about it:
+- the stabiliser is `locked` (the cheapest to compile; the stabilisers have their own tests), the warm-up is off;
+- the task is v1 with a test-only start box (`SHORT`: 1-2 m from the pad, 5-6 m above the sea, instead of 2-8 m and
+  6-12 m), so the lander lands in 12-18 s instead of ~30 s; every other number (rates, sensors, touchdown
+  limits, the settle check) is the task's;
+- the thermal camera is dropped in every episode (a test-only render suite), which the no-truth test checks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from nest_mjx.control.landers import ACTION_IDS, scripted_lander
+from nest_mjx.envs.landing import NestLandingEnv
+from nest_mjx.rendering import RENDER_SUITES, RenderSuite
+from nest_mjx.rotations import rpy_from_quat
+from nest_mjx.uav.outcome import LandingOutcome
+from nest_mjx.uav.task import LandingTask
+
+LANDERS = 4  # envs flown by the scripted lander; one more is dropped into the water
+DECISIONS = 220  # 22 s of flight
+SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 2.0), start_height=(5.0, 6.0))
+THERMAL_DROPPED = RenderSuite(
+    RENDER_SUITES["as-built"].rgb, dataclasses.replace(RENDER_SUITES["as-built"].thermal, p_dropped=1.0),
+    RENDER_SUITES["as-built"].lidar,
+)
+
+
+@pytest.fixture(scope="module")
+def env() -> NestLandingEnv:
+    return NestLandingEnv(sea="calm", stabiliser="locked", task=SHORT, suite=THERMAL_DROPPED, warmup_s=0.0)
+
+
+def _drop_over_water(env: NestLandingEnv, state, index: int):
+    """Env `index` with the UAV moved 1 m above the sea, 12 m abeam of the hull (clear of it, within 20 m of the pad),
+    at rest; its estimator moved with it (a teleport would otherwise look like a 12 m GNSS jump)."""
+    sim = state.pipeline_state.sim
+    data, nav = jax.tree.map(lambda x: x[index], (sim.data, sim.payload.uav.nav))
+    motion = env.layout.motion(data)
+    pos = env.sim.layout.hull_motion(data).pos * jnp.array([1.0, 1.0, 0.0]) + jnp.array([0.0, 12.0, 1.0])
+    delta = pos - motion.pos
+    data = env.layout.place(data, pos, rpy_from_quat(motion.quat)[2])
+    gps = nav.sensors.gps._replace(pos=nav.sensors.gps.pos + delta)
+    nav = nav._replace(
+        pos=nav.pos + delta, sample=nav.sample._replace(gps_pos=nav.sample.gps_pos + delta),
+        sensors=nav.sensors._replace(gps=gps),
+    )
+    uav = sim.payload.uav._replace(nav=jax.tree.map(lambda all_, one: all_.at[index].set(one), sim.payload.uav.nav, nav))
+    sim = sim._replace(
+        data=jax.tree.map(lambda all_, one: all_.at[index].set(one), sim.data, data),
+        payload=sim.payload._replace(uav=uav),
+    )
+    return state.replace(pipeline_state=state.pipeline_state._replace(sim=sim))
+
+
+@pytest.fixture(scope="module")
+def episode(env):
+    """Reset LANDERS + 1 envs, drop the last into the water, fly DECISIONS decisions; logs per decision."""
+    n = LANDERS + 1
+    reset = jax.jit(jax.vmap(env.reset))
+    water = jnp.arange(n) == LANDERS
+
+    @jax.jit
+    def step(state):
+        action = jnp.where(water, ACTION_IDS["descend"], jax.vmap(scripted_lander)(state.info["truth"]))
+        state = jax.vmap(env.step)(state, action)
+        contact = state.pipeline_state.sim.data.qfrc_constraint[:, env.layout.qvel + 2]
+        return state, contact
+
+    first = reset(jax.random.split(jax.random.PRNGKey(3), n))
+    state = _drop_over_water(env, first, LANDERS)
+    logs, after_one = [], None
+    for i in range(DECISIONS):
+        state, contact = step(state)
+        after_one = state if i == 0 else after_one
+        logs.append({"outcome": state.info["outcome"], "contact": contact, "done": state.done,
+                     "offset": state.info["truth"]["pad_offset"]})
+    logs = {k: np.stack([np.asarray(log[k]) for log in logs]) for k in logs[0]}
+    return first, after_one, state, logs
+
+
+def test_reset_and_step_shapes_and_dtypes_under_jit(env, episode):
+    first, after_one, _, _ = episode
+    n = LANDERS + 1
+    for state in (first, after_one):
+        assert set(state.obs) == set(env.observation_size)
+        for key, shape in env.observation_size.items():
+            assert state.obs[key].shape == (n, *shape) and state.obs[key].dtype == jnp.float32, key
+        assert state.reward.shape == (n,) and state.reward.dtype == jnp.float32
+        assert state.done.shape == (n,) and state.done.dtype == jnp.float32
+        assert state.info["outcome"].dtype == jnp.int32 and state.info["truth"]["pad_offset"].shape == (n, 3)
+        assert np.all(np.asarray(state.info["task_version"]) == SHORT.version)
+    assert env.action_size == 14
+    assert not np.any(np.asarray(after_one.info["nonfinite"]))
+
+
+def test_the_observation_carries_no_truth(env, episode):
+    """The nav vector is the UAV's estimate: at power-on it differs from the true position by the sensors' errors
+    (GNSS ~1 m); the dropped thermal camera is blank with mask 0, the others are delivered."""
+    first = episode[0]
+    true_pos = jax.vmap(env.layout.motion)(first.pipeline_state.sim.data).pos
+    error = np.linalg.norm(np.asarray(first.obs["nav"][:, :3] - true_pos), axis=1)
+    assert np.all(error > 0.01), error
+    assert np.all(np.asarray(first.obs["thermal"]) == 0.0)
+    np.testing.assert_array_equal(first.obs["mask"], np.tile([1.0, 0.0, 1.0], (LANDERS + 1, 1)))
+    assert np.all(np.asarray(first.obs["rgb"]).reshape(LANDERS + 1, -1).max(axis=1) > 0.1)
+
+
+def test_the_scripted_lander_lands_in_a_calm_sea(episode):
+    """Most of the envs land (outcome LANDED: touchdown within the limits, on the pad and upright 2 s later), with
+    the UAV's centre < 0.5 m from the pad's, and touchdown makes contact: the pad holds the UAV up at the end."""
+    _, _, last, logs = episode
+    outcome = np.asarray(last.info["outcome"][:LANDERS])
+    landed = outcome == LandingOutcome.LANDED
+    assert landed.sum() >= LANDERS - 1, (outcome, np.asarray(last.info["center_distance"]), logs["outcome"][::10].T)
+    assert np.all(np.asarray(last.info["center_distance"])[:LANDERS][landed] < 0.5)
+    assert np.all(np.asarray(last.info["mission_time"])[:LANDERS][landed] < SHORT.timeout_s)
+    assert np.all(logs["contact"][-1, :LANDERS][landed] > 0.25 * 1.5 * 9.81)  # at least a quarter of its weight
+    assert np.all(logs["done"][-1, :LANDERS][landed] == 1.0)
+
+
+def test_a_uav_dropped_into_the_water_crashes_there(episode):
+    logs = episode[3]
+    assert logs["outcome"][-1, LANDERS] == LandingOutcome.CRASHED_WATER
+    decided = np.argmax(logs["outcome"][:, LANDERS] != LandingOutcome.FLYING)
+    assert decided < 30  # within 3 s of the drop
