@@ -4,8 +4,8 @@ sea, and a UAV dropped into the water.
 One module-scoped env and two compiles (the batched reset and the batched step with the lander inside), shared by
 every test; the episodes run as a Python loop over the compiled step. CPU-sized and short, and honest about it:
 - the stabiliser is `locked` (the cheapest to compile; the stabilisers have their own tests), the warm-up is off;
-- the task is v1 with a test-only start box (`SHORT`: 1-2 m from the pad, 5-6 m above the sea, instead of 2-8 m and
-  6-12 m), so the lander lands in 12-18 s instead of ~30 s; every other number (rates, sensors, touchdown
+- the task is v1 with a test-only start box (`SHORT`: 1-1.5 m from the pad, 4.5-5 m above the sea, instead of 2-8 m
+  and 6-12 m), so an episode is decided within ~15 s instead of ~30 s; every other number (rates, sensors, touchdown
   limits, the settle check) is the task's;
 - the thermal camera is dropped in every episode (a test-only render suite), which the no-truth test checks.
 """
@@ -27,8 +27,8 @@ from nest_mjx.uav.outcome import LandingOutcome
 from nest_mjx.uav.task import LandingTask
 
 LANDERS = 4  # envs flown by the scripted lander; one more is dropped into the water
-DECISIONS = 220  # 22 s of flight
-SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 2.0), start_height=(5.0, 6.0))
+DECISIONS = 220  # at most 22 s of flight: the loop stops once every env is done
+SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
 THERMAL_DROPPED = RenderSuite(
     RENDER_SUITES["as-built"].rgb, dataclasses.replace(RENDER_SUITES["as-built"].thermal, p_dropped=1.0),
     RENDER_SUITES["as-built"].lidar,
@@ -64,7 +64,7 @@ def _drop_over_water(env: NestLandingEnv, state, index: int):
 
 @pytest.fixture(scope="module")
 def episode(env):
-    """Reset LANDERS + 1 envs, drop the last into the water, fly DECISIONS decisions; logs per decision."""
+    """Reset LANDERS + 1 envs, drop the last into the water, fly until every env is done (at most DECISIONS)."""
     n = LANDERS + 1
     reset = jax.jit(jax.vmap(env.reset))
     water = jnp.arange(n) == LANDERS
@@ -82,8 +82,9 @@ def episode(env):
     for i in range(DECISIONS):
         state, contact = step(state)
         after_one = state if i == 0 else after_one
-        logs.append({"outcome": state.info["outcome"], "contact": contact, "done": state.done,
-                     "offset": state.info["truth"]["pad_offset"]})
+        logs.append({"outcome": state.info["outcome"], "contact": contact, "done": state.done})
+        if bool(np.all(np.asarray(state.done))):
+            break
     logs = {k: np.stack([np.asarray(log[k]) for log in logs]) for k in logs[0]}
     return first, after_one, state, logs
 
