@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from nest_mjx.control.landers import ACTION_IDS, scripted_lander
+from nest_mjx.control.landers import ACTION_IDS, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init
 from nest_mjx.envs.landing import NestLandingEnv
 from nest_mjx.rendering import RENDER_SUITES, RenderSuite
 from nest_mjx.rotations import rpy_from_quat
@@ -134,3 +134,28 @@ def test_a_uav_dropped_into_the_water_crashes_there(episode):
     assert logs["outcome"][-1, LANDERS] == LandingOutcome.CRASHED_WATER
     decided = np.argmax(logs["outcome"][:, LANDERS] != LandingOutcome.FLYING)
     assert decided < 30  # within 3 s of the drop
+
+
+# --- the landers' parts, without the env ----------------------------------------------------------
+def test_guidance_aligns_then_descends_and_waits_for_a_climbing_pad():
+    zero2, high, low = jnp.zeros(2), jnp.asarray(4.0), jnp.asarray(0.5)
+    assert int(guidance(jnp.array([2.0, 0.3]), zero2, high, 0.0)) == ACTION_IDS["forward"]
+    assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0)) == ACTION_IDS["right_slow"]
+    assert int(guidance(jnp.array([0.3, 0.0]), jnp.array([1.0, 0.0]), low, 0.0)) == ACTION_IDS["back_slow"]  # overshoot ahead
+    assert int(guidance(zero2, zero2, high, 0.0)) == ACTION_IDS["descend"]
+    assert int(guidance(zero2, zero2, low, 0.0)) == ACTION_IDS["descend_slow"]
+    assert int(guidance(zero2, zero2, low, 0.6)) == ACTION_IDS["hold"]  # 0.4 + 0.6 m/s would touch down too hard
+
+
+def test_the_sensor_lander_finds_the_hot_marker_and_climbs_without_it():
+    """Hot pixels ahead and to starboard of the image centre are a pad ahead and to the right (heading frame)."""
+    thermal = jnp.zeros((32, 32)).at[5:8, 20:23].set(0.9)
+    found, offset = marker_offset(thermal, jnp.asarray(5.0), 60.0)
+    focal = 16.0 / np.tan(np.radians(30.0))
+    np.testing.assert_allclose(offset, [(16.0 - 6.5) / focal * 5.0, (16.0 - 21.5) / focal * 5.0], rtol=1e-5)
+    assert bool(found)
+    obs = {"thermal": thermal, "lidar": jnp.full((16, 64), 5.1), "mask": jnp.ones(3)}
+    action, memory = sensor_lander(obs, sensor_lander_init(), 0.1, 60.0)
+    assert int(action) == ACTION_IDS["forward"] and bool(memory.seen)
+    action, _ = sensor_lander({**obs, "mask": jnp.array([1.0, 0.0, 1.0])}, memory, 0.1, 60.0)
+    assert int(action) == ACTION_IDS["ascend"]

@@ -15,13 +15,16 @@ since its cameras turn with it), m/s and rad/s; every action sets the whole twis
    11 ascend           ( 0,    0,  +1.0,  0  )
    12 yaw_left / 13 yaw_right  (0, 0, 0, +-0.5)
 
-The scripted lander (`scripted_lander`) is the upper reference: it reads the env's
-privileged truth (`info["truth"]`), never available to a deployed policy.
+Two reference landers share one guidance law (`guidance`: align, descend in a cone, flare):
+the scripted lander (`scripted_lander`), the upper reference, feeds it the env's privileged
+truth (`info["truth"]`), never available to a deployed policy; the classical sensor-based
+lander (`sensor_lander`) feeds it what the observation shows: the heated marker's centroid
+in the thermal image, the LiDAR's height and the offset's rate of change.
 """
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -71,8 +74,9 @@ def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slo
                      jnp.where(big, ACTION_IDS[back_fast], ACTION_IDS[back_slow]))
 
 
-def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
-    """One env's action id () from the env's truth (`pad_offset`, `rel_vel` in the heading frame, `pad_vel` world).
+def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb: jax.Array) -> jax.Array:
+    """The action id () for a pad at horizontal `offset` (2,) from the UAV, closing at -`rel_vel` (2,) (heading frame),
+    the feet `height` () above it, the pad climbing at `pad_climb` () m/s.
 
     Move over the pad (the axis with the larger predicted offset first, coarse far away,
     fine near), descend once within a cone of tolerance (0.15 m + 10 % of the height), fast
@@ -80,9 +84,7 @@ def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
     fast that a slow descent would touch down harder than `TOUCHDOWN_LIMIT`. On the pad it
     keeps commanding the slow descent, which lets the flight controller spool down.
     """
-    offset, rel_vel = truth["pad_offset"], truth["rel_vel"]
-    height = -offset[2] - STAND_HEIGHT
-    predicted = offset[:2] - LEAD_S * rel_vel[:2]
+    predicted = offset - LEAD_S * rel_vel
     tolerance = 0.15 + 0.1 * jnp.maximum(height, 0.0)
     aligned = jnp.all(jnp.abs(predicted) <= tolerance)
     along_x = jnp.abs(predicted[0]) >= jnp.abs(predicted[1])
@@ -91,11 +93,81 @@ def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
         _axis_move(predicted[0], "forward", "forward_slow", "back", "back_slow"),
         _axis_move(predicted[1], "left", "left_slow", "right", "right_slow"),
     )
-    slow_ok = -ACTIONS[ACTION_IDS["descend_slow"]][1][2] + jnp.maximum(truth["pad_vel"][2], 0.0) < TOUCHDOWN_LIMIT
+    slow_ok = -ACTIONS[ACTION_IDS["descend_slow"]][1][2] + jnp.maximum(pad_climb, 0.0) < TOUCHDOWN_LIMIT
     down = jnp.where(height > FLARE_HEIGHT, ACTION_IDS["descend"],
                      jnp.where(slow_ok, ACTION_IDS["descend_slow"], ACTION_IDS["hold"]))
     on_pad = height < 0.03
     return jnp.where(on_pad, ACTION_IDS["descend_slow"], jnp.where(aligned, down, move)).astype(jnp.int32)
 
 
-__all__ = ["ACTIONS", "ACTION_IDS", "STAND_HEIGHT", "scripted_lander", "twist_command"]
+def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
+    """One env's action id () from the env's truth (`pad_offset`, `rel_vel` in the heading frame, `pad_vel` world)."""
+    offset = truth["pad_offset"]
+    return guidance(offset[:2], truth["rel_vel"][:2], -offset[2] - STAND_HEIGHT, truth["pad_vel"][2])
+
+
+# --- the classical sensor-based lander -------------------------------------------------------
+HOT = 0.7  # thermal display level of the heated border (48 C on the -10..60 C span is 0.83; sea, hull, pad < 0.6)
+VELOCITY_SMOOTHING = 0.3  # share of each new finite-difference velocity in the filtered estimate
+
+
+class SensorLanderMemory(NamedTuple):
+    """What the sensor-based lander remembers between decisions (heading frame)."""
+
+    offset: jax.Array  # (2,) m, the marker's last measured offset
+    height: jax.Array  # () m, feet above what the LiDAR sees below
+    rel_vel: jax.Array  # (2,) m/s, filtered UAV velocity relative to the marker
+    seen: jax.Array  # () bool, the marker was seen at the last decision
+
+
+def sensor_lander_init() -> SensorLanderMemory:
+    """Nothing seen yet."""
+    return SensorLanderMemory(jnp.zeros(2), jnp.zeros(()), jnp.zeros(2), jnp.zeros((), bool))
+
+
+def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float) -> tuple[jax.Array, jax.Array]:
+    """(found (), offset (2,) heading frame m): the centroid of the hot border pixels of a nadir thermal image,
+    back-projected to the ground `height` below (row 0 toward the nose, column 0 to port)."""
+    size = thermal.shape[0]
+    weight = jnp.maximum(thermal - HOT, 0.0)
+    total = jnp.sum(weight)
+    centre = jnp.arange(size) + 0.5
+    row = jnp.sum(weight.sum(axis=1) * centre) / jnp.maximum(total, 1e-9)
+    col = jnp.sum(weight.sum(axis=0) * centre) / jnp.maximum(total, 1e-9)
+    focal = 0.5 * size / jnp.tan(jnp.deg2rad(0.5 * fov_deg))
+    offset = jnp.stack([0.5 * size - row, 0.5 * size - col]) / focal * height
+    return total > 0.0, offset
+
+
+def sensor_lander(
+    obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, thermal_fov_deg: float
+) -> tuple[jax.Array, SensorLanderMemory]:
+    """One env's action id () and memory from its observation alone: the marker's centroid in the thermal image,
+    the height from the LiDAR's innermost ring (median return), the relative velocity from successive offsets
+    (filtered), then `guidance`. Without a LiDAR return the last height is kept; without the marker in view
+    (or with the thermal camera dropped) it climbs, to widen the view."""
+    ring = obs["lidar"][0]
+    lidar_height = jnp.nanmedian(jnp.where(ring > 0.0, ring, jnp.nan)) - STAND_HEIGHT
+    height = jnp.where(jnp.isfinite(lidar_height), lidar_height, memory.height)
+    found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, thermal_fov_deg)
+    found = found & (obs["mask"][1] > 0.0)
+    fresh = found & memory.seen
+    measured = (memory.offset - offset) / dt  # the offset shrinks at the closing velocity
+    rel_vel = jnp.where(fresh, memory.rel_vel + VELOCITY_SMOOTHING * (measured - memory.rel_vel), memory.rel_vel)
+    action = jnp.where(found, guidance(offset, rel_vel, height, jnp.zeros(())), ACTION_IDS["ascend"])
+    memory = SensorLanderMemory(jnp.where(found, offset, memory.offset), height, rel_vel, found)
+    return action.astype(jnp.int32), memory
+
+
+__all__ = [
+    "ACTIONS",
+    "ACTION_IDS",
+    "STAND_HEIGHT",
+    "SensorLanderMemory",
+    "guidance",
+    "marker_offset",
+    "scripted_lander",
+    "sensor_lander",
+    "sensor_lander_init",
+    "twist_command",
+]
