@@ -72,6 +72,11 @@ LANDED_BONUS, CRASH_PENALTY, LOST_PENALTY = 10.0, -10.0, -5.0
 _CRASHED = (LandingOutcome.CRASHED_WATER, LandingOutcome.CRASHED_HULL, LandingOutcome.CRASHED_TOUCHDOWN)
 
 
+def _blank_if(bad: jax.Array, obs: dict[str, jax.Array]) -> dict[str, jax.Array]:
+    """The observation, zeroed where the physics went non-finite (nothing of a broken state reaches the policy)."""
+    return jax.tree.map(lambda x: jnp.where(bad, 0.0, x).astype(x.dtype), obs)
+
+
 class LandingState(NamedTuple):
     """The env's pipeline state: the simulator's (the UAV in `sim.payload`), the stabiliser's memory, the draw."""
 
@@ -198,6 +203,7 @@ class NestLandingEnv(Env):
         sim = sim._replace(payload=sim.payload._replace(marker_seen=jnp.any(pad_rays > 0)))
         zero = jnp.zeros((), jnp.float32)
         info = self._info(sim, degradation, pad_rays, k_next, bad)
+        obs = _blank_if(bad, obs)
         return State(
             pipeline_state=LandingState(sim, memory, degradation), obs=obs, reward=zero, done=bad.astype(jnp.float32),
             metrics={"distance": info["truth"]["distance"]}, info=info,
@@ -214,7 +220,7 @@ class NestLandingEnv(Env):
         obs, pad_rays = self._sense(sim, landing.degradation, k_render)
         sim = sim._replace(payload=sim.payload._replace(marker_seen=jnp.any(pad_rays > 0)))
         info = self._info(sim, landing.degradation, pad_rays, k_next, state.info["nonfinite"] | bad)
-        obs = jax.tree.map(lambda x: jnp.where(bad, 0.0, x).astype(x.dtype), obs)
+        obs = _blank_if(bad, obs)
         reward = jnp.where(bad, 0.0, self._reward(state.info, info))
         done = (info["outcome"] != LandingOutcome.FLYING) | info["nonfinite"]
         return state.replace(
