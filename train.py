@@ -4,10 +4,11 @@ Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics
 log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
 logged; `--resume DIR` continues it exactly, row for row and bit for bit, also after a kill,
 which loses at most the time since the last checkpoint), policy.npz (the
-exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time;
-matplotlib is a main dependency; a run that cannot import it says it skipped the figure, and
-why). It sizes itself to the machine: thousands of envs on a GPU, a small batch that finishes
-in minutes on a CPU.
+exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time, redrawn
+at every checkpoint and at the end; matplotlib is a main dependency; a run that cannot import it
+says it skipped the figure, and why). A tqdm bar on stderr counts the epochs with an ETA where
+stderr is a terminal (`--quiet`: never); stdout and log.txt carry one line per epoch. It sizes
+itself to the machine: thousands of envs on a GPU, a small batch that finishes in minutes on a CPU.
 Bad input exits with status 2 and one `train.py: ...` line, before anything is written: among it
 a flag given with --resume that differs from the run's recorded setting, and a checkpoint or
 config.json that this version of the code would not continue exactly. A write that fails
@@ -28,6 +29,8 @@ import sys
 import threading
 import time
 from typing import IO, TYPE_CHECKING
+
+from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
 from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_float, positive_int, seed
@@ -67,6 +70,8 @@ def _parser() -> OneLineParser:
                         help="the simulator's sensor suite (default as-built; --resume keeps the run's own)")
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar (it goes to stderr, and only where stderr is a terminal)")
     return parser
 
 
@@ -220,15 +225,21 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"cannot write the run folder: {err}")
     log = open(os.path.join(folder, "log.txt"), "a", encoding="utf-8")
 
+    # Epochs with an ETA on stderr (off with --quiet or where stderr is no terminal); stdout and the log are unchanged.
+    bar = tqdm(total=config.num_epochs, initial=len(rows), unit="epoch", desc="training", file=sys.stderr,
+               disable=True if args.quiet else None, dynamic_ncols=True)
+
     def say(line: str) -> None:
-        print(line, flush=True)
+        tqdm.write(line, file=sys.stdout)  # clears the bar, prints the line, redraws the bar
+        sys.stdout.flush()
         log.write(line + "\n")
         log.flush()
 
     saved_epochs = len(rows) if args.resume else None  # what the checkpoint on disk holds
 
-    def save() -> None:
-        """The checkpoint, metrics.csv and policy.npz of the state after the last logged epoch, each atomically."""
+    def save() -> str | None:
+        """The checkpoint, metrics.csv, policy.npz and learning_curve.png of the state after the last logged epoch,
+        each atomically; returns why the figure was skipped, if it was."""
         nonlocal saved_epochs
         save_checkpoint(checkpoint, state, {"rows": rows})
         saved_epochs = len(rows)
@@ -237,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
         policy = actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
                               config.sac.obs_clip)
         write_atomically(os.path.join(folder, "policy.npz"), policy.save, "wb")
+        return _plot(rows, folder) if rows else None
 
     say(f"training the stabiliser on {settings['sea']} seas, sensors {settings['sensors']}: {config.num_envs} envs, "
         f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
@@ -285,6 +297,8 @@ def main(argv: list[str] | None = None) -> int:
                 **{k: float(m[k]) for k in SAC_DIAGNOSTICS},
             }
             rows.append(row)
+            bar.update(1)
+            bar.set_postfix_str(f"efficacy {row['efficacy_pct']:.1f} %", refresh=False)
             eta = (config.num_epochs - epoch - 1) * elapsed
             say(f"epoch {epoch + 1}/{config.num_epochs}  {row['env_steps']} steps  {row['steps_per_s']:.0f} steps/s  "
                 f"efficacy {row['efficacy_pct']:.1f} %  below 1 deg {row['below_1deg_pct']:.1f} %  "
@@ -314,11 +328,11 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:  # a full disk, a folder made read-only: write_atomically left the old file in place
         return _write_failed(err, folder, saved_epochs, log)
     finally:
+        bar.close()
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, previous_handler)
     try:
-        save()
-        skipped = _plot(rows, folder)
+        skipped = save()
     except OSError as err:
         return _write_failed(err, folder, saved_epochs, log)
     if skipped:
