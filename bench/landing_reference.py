@@ -39,8 +39,8 @@ def _act(lander: str, env: NestLandingEnv):
     """`(state, memory) -> (actions, memory)` of the named lander, batched."""
     if lander == "scripted":
         return lambda state, memory: (jax.vmap(scripted_lander)(state.info["truth"]), memory)
-    dt, fov = 1.0 / env.task.decision_hz, env.task.thermal_fov_deg
-    return lambda state, memory: jax.vmap(lambda obs, m: sensor_lander(obs, m, dt, fov))(state.obs, memory)
+    dt = 1.0 / env.task.decision_hz
+    return lambda state, memory: jax.vmap(lambda obs, m: sensor_lander(obs, m, dt, env.render))(state.obs, memory)
 
 
 def run(sea: str, stabiliser: str, lander: str, envs: int, seed: int) -> dict:

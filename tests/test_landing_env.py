@@ -19,9 +19,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from nest_mjx.control.landers import ACTION_IDS, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init
+from nest_mjx.control.landers import (
+    ACTION_IDS, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init, vessel_offset,
+)
 from nest_mjx.envs.landing import NestLandingEnv
-from nest_mjx.rendering import RENDER_SUITES, RenderSuite
+from nest_mjx.rendering import RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.rotations import rpy_from_quat
 from nest_mjx.uav.outcome import LandingOutcome
 from nest_mjx.uav.task import LandingTask
@@ -147,15 +149,24 @@ def test_guidance_aligns_then_descends_and_waits_for_a_climbing_pad():
     assert int(guidance(zero2, zero2, low, 0.6)) == ACTION_IDS["hold"]  # 0.4 + 0.6 m/s would touch down too hard
 
 
-def test_the_sensor_lander_finds_the_hot_marker_and_climbs_without_it():
+def test_the_sensor_lander_finds_the_hot_marker_or_else_the_vessel():
     """Hot pixels ahead and to starboard of the image centre are a pad ahead and to the right (heading frame)."""
     thermal = jnp.zeros((32, 32)).at[5:8, 20:23].set(0.9)
     found, offset = marker_offset(thermal, jnp.asarray(5.0), 60.0)
     focal = 16.0 / np.tan(np.radians(30.0))
     np.testing.assert_allclose(offset, [(16.0 - 6.5) / focal * 5.0, (16.0 - 21.5) / focal * 5.0], rtol=1e-5)
     assert bool(found)
-    obs = {"thermal": thermal, "lidar": jnp.full((16, 64), 5.1), "mask": jnp.ones(3)}
-    action, memory = sensor_lander(obs, sensor_lander_init(), 0.1, 60.0)
+    render = RenderConfig()
+    flat = np.repeat(5.1 / np.cos(render.lidar.off_nadir())[:, None], 64, axis=1).astype(np.float32)  # a level sea
+    obs = {"thermal": thermal, "lidar": jnp.asarray(flat), "mask": jnp.ones(3)}
+    action, memory = sensor_lander(obs, sensor_lander_init(), 0.1, render)
     assert int(action) == ACTION_IDS["forward"] and bool(memory.seen)
-    action, _ = sensor_lander({**obs, "mask": jnp.array([1.0, 0.0, 1.0])}, memory, 0.1, 60.0)
-    assert int(action) == ACTION_IDS["ascend"]
+    action, _ = sensor_lander({**obs, "mask": jnp.array([1.0, 0.0, 1.0])}, memory, 0.1, render)
+    assert int(action) == ACTION_IDS["hold"]  # no marker, and the LiDAR sees nothing standing out of the sea
+    # the vessel to port in the LiDAR: returns 3 m shorter than the sea's at the azimuths around 90 deg
+    ranges = flat.copy()
+    ranges[8:12, 14:19] -= 3.0
+    found, toward = vessel_offset(jnp.asarray(ranges), render.lidar)
+    assert bool(found) and toward[1] > 0.2 and abs(float(toward[0])) < 0.05
+    action, _ = sensor_lander({**obs, "thermal": jnp.zeros((32, 32)), "lidar": jnp.asarray(ranges)}, memory, 0.1, render)
+    assert int(action) in (ACTION_IDS["left"], ACTION_IDS["left_slow"])

@@ -17,7 +17,7 @@ NEST_MJX_ALLOWED: dict[str, set[str]] = {
     "vessel": {"rotations", "nest", "waves"},
     "sensors": {"rotations", "waves"},
     "sim": {"rotations", "nest", "vessel", "sensors", "waves"},
-    "control": {"rotations", "nest", "vessel", "sensors", "sim", "uav", "waves"},  # uav: the landers' twist commands
+    "control": {"rotations", "nest", "vessel", "sensors", "sim", "uav", "rendering", "waves"},  # the landers' twists, images
     "envs": {"rotations", "nest", "vessel", "sensors", "sim", "control", "uav", "rendering", "waves"},
     "evaluation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "waves"},
     "uav": {"rotations", "nest", "vessel", "sensors", "sim", "waves"},

@@ -19,7 +19,8 @@ Two reference landers share one guidance law (`guidance`: align, descend in a co
 the scripted lander (`scripted_lander`), the upper reference, feeds it the env's privileged
 truth (`info["truth"]`), never available to a deployed policy; the classical sensor-based
 lander (`sensor_lander`) feeds it what the observation shows: the heated marker's centroid
-in the thermal image, the LiDAR's height and the offset's rate of change.
+in the thermal image, the LiDAR's height and the offset's rate of change (and, while the
+marker is out of the thermal camera's view, the vessel as the LiDAR sees it).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from typing import Mapping, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from nest_mjx.rendering import LidarSpec, RenderConfig
 from nest_mjx.uav.flight_controller import TwistCommand
 
 #: (name, (vx, vy, vz, yaw rate)) per action id, heading frame (see the module docstring).
@@ -109,6 +111,7 @@ def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
 # --- the classical sensor-based lander -------------------------------------------------------
 HOT = 0.7  # thermal display level of the heated border (48 C on the -10..60 C span is 0.83; sea, hull, pad < 0.6)
 VELOCITY_SMOOTHING = 0.3  # share of each new finite-difference velocity in the filtered estimate
+SOLID_ABOVE_SEA = 0.6  # m above the deepest LiDAR return that counts as the vessel (its deck stands ~0.9 m up)
 
 
 class SensorLanderMemory(NamedTuple):
@@ -139,22 +142,42 @@ def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float) -> tupl
     return total > 0.0, offset
 
 
+def vessel_offset(lidar: jax.Array, spec: LidarSpec) -> tuple[jax.Array, jax.Array]:
+    """(found (), offset (2,) heading frame m): the centroid of the LiDAR returns that stand `SOLID_ABOVE_SEA` above
+    the deepest return (the sea), i.e. the vessel and its Nest, from the range image (rings, azimuths)."""
+    theta = jnp.asarray(spec.off_nadir(), jnp.float32)[:, None]
+    phi = 2.0 * jnp.pi * jnp.arange(spec.azimuths)[None, :] / spec.azimuths
+    returned = lidar > 0.0
+    drop = lidar * jnp.cos(theta)
+    floor = jnp.max(jnp.where(returned, drop, -jnp.inf))
+    weight = (returned & (drop < floor - SOLID_ABOVE_SEA)).astype(jnp.float32)
+    reach = lidar * jnp.sin(theta)
+    xy = jnp.stack([jnp.sum(weight * reach * jnp.cos(phi)), jnp.sum(weight * reach * jnp.sin(phi))])
+    return jnp.sum(weight) >= 3.0, xy / jnp.maximum(jnp.sum(weight), 1.0)
+
+
 def sensor_lander(
-    obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, thermal_fov_deg: float
+    obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, render: RenderConfig
 ) -> tuple[jax.Array, SensorLanderMemory]:
-    """One env's action id () and memory from its observation alone: the marker's centroid in the thermal image,
-    the height from the LiDAR's innermost ring (median return), the relative velocity from successive offsets
-    (filtered), then `guidance`. Without a LiDAR return the last height is kept; without the marker in view
-    (or with the thermal camera dropped) it climbs, to widen the view."""
+    """One env's action id () and memory from its observation alone, `dt` s after the last.
+
+    The marker's centroid in the thermal image (`marker_offset`) at the height the
+    LiDAR's innermost ring gives (median return; the last height without one), the
+    relative velocity from successive marker offsets (filtered), then `guidance`. With the
+    marker out of the thermal camera's narrower view (or the camera dropped) it heads for
+    the vessel the LiDAR sees (`vessel_offset`); with neither, it holds.
+    """
     ring = obs["lidar"][0]
     lidar_height = jnp.nanmedian(jnp.where(ring > 0.0, ring, jnp.nan)) - STAND_HEIGHT
     height = jnp.where(jnp.isfinite(lidar_height), lidar_height, memory.height)
-    found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, thermal_fov_deg)
+    found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, render.thermal.fov_deg)
     found = found & (obs["mask"][1] > 0.0)
+    vessel_found, vessel = vessel_offset(obs["lidar"], render.lidar)
     fresh = found & memory.seen
     measured = (memory.offset - offset) / dt  # the offset shrinks at the closing velocity
     rel_vel = jnp.where(fresh, memory.rel_vel + VELOCITY_SMOOTHING * (measured - memory.rel_vel), memory.rel_vel)
-    action = jnp.where(found, guidance(offset, rel_vel, height, jnp.zeros(())), ACTION_IDS["ascend"])
+    toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(())), ACTION_IDS["hold"])
+    action = jnp.where(found, guidance(offset, rel_vel, height, jnp.zeros(())), toward_vessel)
     memory = SensorLanderMemory(jnp.where(found, offset, memory.offset), height, rel_vel, found)
     return action.astype(jnp.int32), memory
 
@@ -169,5 +192,6 @@ __all__ = [
     "scripted_lander",
     "sensor_lander",
     "sensor_lander_init",
+    "vessel_offset",
     "twist_command",
 ]
