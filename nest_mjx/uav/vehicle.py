@@ -1,6 +1,6 @@
 """One physics step of the UAV's own systems: sensors -> estimator -> flight controller -> motors -> wind -> wrench.
 
-`uav_substep` is what a per-substep force hook calls (once per 200 Hz physics step,
+`uav_substep` is what the simulator's payload (`payload.UavPayload`) calls (once per 200 Hz physics step,
 the flight controller's rate): it reads the body's true motion only to sample the
 sensors and to compute the aerodynamic forces; everything in between runs on the
 estimate. Its output wrench goes into `xfrc_applied` (`UavLayout.xfrc`).
