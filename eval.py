@@ -2,7 +2,7 @@
 
     python eval.py --controller locked|pid|feedforward|pid_ff|sac --trials paper|N [--json FILE] [--weights PATH]
                    [--seed S] [--warmup S] [--duration S] [--directions LO HI] [--sensors as-built|no-offset|ideal]
-                   [--rerun FILE.rrd] [--rerun-spawn] [--trial K]
+                   [--rerun FILE.rrd] [--rerun-spawn] [--trial K] [--quiet]
 
 `--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
 controller) and prints its Table 1 with the paper's values beside ours, then per-sea-state
@@ -17,7 +17,8 @@ duration, and the git commit (null outside a git work tree) and whether tracked 
 from it. `--rerun FILE.rrd` records trial K (`--trial K`, default the first of the set; the
 numbers the tables print) for rerun, from the same run that scored it, and `--rerun-spawn`
 opens a rerun viewer on it (`nest_mjx.visualisation.recording`; rerun is imported only then).
-Bad input exits with status 2 and one `eval.py: ...` line on stderr,
+A tqdm bar on stderr counts the finished trials with an ETA where stderr is a terminal
+(`--quiet`: never); stdout carries the tables only. Bad input exits with status 2 and one `eval.py: ...` line on stderr,
 before anything slow is imported.
 """
 
@@ -31,6 +32,8 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
+
+from tqdm import tqdm
 
 from nest_mjx.evaluation import report
 from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed
@@ -103,6 +106,7 @@ def _parser() -> OneLineParser:
                         help="the simulator's sensor suite (default as-built)")
     parser.add_argument("--rerun", type=_rrd_path, metavar="FILE.rrd", help="record one trial (--trial) for rerun")
     parser.add_argument("--rerun-spawn", action="store_true", help="open a rerun viewer on the recorded trial")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--trial", type=positive_int, metavar="K",
                         help="the trial to record, as the tables number them (default: the first)")
     return parser
@@ -196,8 +200,12 @@ def main(argv: list[str] | None = None) -> int:
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
     record = {} if recorded is None else {"trajectory_of": recorded}
     sim = simulator(args.sensors)
-    results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
-                                warmup_s=args.warmup, scored_s=args.duration, sim=sim, **learned, **record)
+    # Finished trials with an ETA on stderr (off with --quiet or where stderr is no terminal).
+    with tqdm(total=len(plan), unit="trial", desc=args.controller, file=sys.stderr,
+              disable=True if args.quiet else None, dynamic_ncols=True) as bar:
+        shown = {} if bar.disable else {"progress": bar.update}
+        results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
+                                    warmup_s=args.warmup, scored_s=args.duration, sim=sim, **learned, **record, **shown)
     wall_s = time.perf_counter() - start
 
     metrics, nonfinite = report.trial_metrics(results)

@@ -3,6 +3,8 @@ suites and JSON, with a fake simulator."""
 
 from __future__ import annotations
 
+import io
+
 import importlib.util
 import json
 import math
@@ -47,10 +49,13 @@ def fake_trials(monkeypatch: pytest.MonkeyPatch, eval_cli: types.ModuleType) -> 
     fake.calls = []
     fake.nonfinite_index = None
 
-    def run_trials(controller, wind_speed, wind_direction_deg, seeds, warmup_s=20.0, scored_s=60.0, sim=None):
+    def run_trials(controller, wind_speed, wind_direction_deg, seeds, warmup_s=20.0, scored_s=60.0, sim=None,
+                   progress=None):
         fake.calls.append(dict(controller=controller, wind_speed=np.array(wind_speed), seeds=np.array(seeds),
                                wind_direction_deg=np.array(wind_direction_deg), warmup_s=warmup_s, scored_s=scored_s,
                                sim=sim))
+        for _ in range(len(seeds) if progress is not None else 0):
+            progress(1)
         deck = 0.5 + 0.4 * wind_speed + 0.01 * wind_direction_deg + 0.001 * (seeds % 7)
         nest = deck * (0.1 + 0.01 * (seeds % 5))
         below = 100.0 - wind_speed - 0.01 * wind_direction_deg
@@ -380,3 +385,19 @@ def test_sensor_suite_names_are_the_suites(eval_cli) -> None:
 
     assert SENSOR_SUITE_NAMES == tuple(SENSOR_SUITES)
     assert eval_cli.simulator("no-offset").config.sensors == SENSOR_SUITES["no-offset"]
+
+
+class _Terminal(io.StringIO):
+    """A stderr that says it is a terminal, so that tqdm draws on it."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_progress_bar_on_a_terminal_unless_quiet(eval_cli, fake_trials, monkeypatch, capsys, quiet: bool) -> None:
+    monkeypatch.setattr(sys, "stderr", _Terminal())
+    assert eval_cli.main(["--controller", "pid", "--trials", "2", *(["--quiet"] if quiet else [])]) == 0
+    bar = sys.stderr.getvalue()
+    assert (bar == "") if quiet else ("6/6" in bar and "trial" in bar)
+    assert "\r" not in capsys.readouterr().out  # the tables stay clean

@@ -99,7 +99,10 @@ def test_trials_do_not_depend_on_batching(results, monkeypatch) -> None:
     # CPU runs go in chunks (and pad the last one); seas and sensor noise come from each trial's own seed, so three
     # trials in chunks of two, through run_trials, match the same trials inside the five-controller batch.
     monkeypatch.setattr(trials, "CPU_CHUNK", 2)
-    chunked = run_trials("locked", WINDS[:3], DIRECTIONS[:3], SEEDS[:3], warmup_s=WARMUP_S, scored_s=SCORED_S)
+    finished = []
+    chunked = run_trials("locked", WINDS[:3], DIRECTIONS[:3], SEEDS[:3], warmup_s=WARMUP_S, scored_s=SCORED_S,
+                         progress=finished.append)
+    assert finished == [2, 1]  # each chunk's real trials, as they finish (eval.py's progress bar)
     for key in ("mean_deck_tilt_deg", "mean_nest_tilt_deg"):
         np.testing.assert_allclose(chunked[key], results["locked"][key][:3], rtol=1e-3)
 

@@ -10,7 +10,7 @@ Nest is below 1 deg are taken from ground truth (never from the sensors).
 from __future__ import annotations
 
 import functools
-from typing import Any
+from typing import Any, Callable
 
 import jax
 import jax.numpy as jnp
@@ -128,12 +128,14 @@ def run_trials(
     stabiliser: tuple[Stabiliser, Any, Any] | None = None,
     sim: Simulator | None = None,
     trajectory_of: int | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
     `sim` defaults to `default_simulator()`; another one (other sensors, say) asks a what-if.
     Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite;
     with `trajectory_of` = i (0-based), also `trajectory`: trial i's `Trajectory` (numpy), from the same run.
+    `progress(k)` is called as each chunk of trials finishes, with how many of the n it held (a progress bar's update).
     """
     sim = default_simulator() if sim is None else sim
     stabiliser, params, memory = stabiliser if stabiliser is not None else baseline(controller, sim)
@@ -154,6 +156,8 @@ def run_trials(
             one_sea = jax.tree.map(lambda x: x[trajectory_of - start], sea)
             recorded["trajectory"] = jax.device_get(Trajectory(frames, one_sea, dt))
         outs.append(jax.device_get(out))
+        if progress is not None:
+            progress(min(chunk, n - start))
     out = {k: np.concatenate([o[k] for o in outs])[:n] for k in outs[0]}
     nonfinite = np.asarray(out["nonfinite"])
     nan_if_bad = lambda x: np.where(nonfinite, np.nan, np.asarray(x, np.float64))  # noqa: E731
