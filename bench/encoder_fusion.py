@@ -61,7 +61,7 @@ def closed_loop(sim: Simulator, stabiliser, sea, seconds: float, record: bool):
     def estimates(state):
         truth = rpy_from_quat(sim.layout.plate_motion(state.data).quat)[:2]
         own = rpy_from_quat(state.sensors.platform_attitude.quat)[:2]
-        return jnp.stack([truth, own, platform_rp_through_hull(state.sensors, sim.layout.leg_lengths(state.data), geom)])
+        return jnp.stack([truth, own, platform_rp_through_hull(state.sensors, state.readings.encoder_rph, geom)])
 
     def run(sea):
         state = sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)

@@ -128,7 +128,7 @@ def rough_run():
         truth = rpy_from_quat(sim.layout.plate_motion(s.data).quat)[:2]
         own = rpy_from_quat(s.sensors.platform_attitude.quat)[:2]
         true_hull = s.sensors._replace(vessel_attitude=s.sensors.vessel_attitude._replace(quat=sim.layout.hull_motion(s.data).quat))
-        exact = platform_rp_through_hull(true_hull, sim.layout.leg_lengths(s.data), sim.config.vessel.nest)
+        exact = platform_rp_through_hull(true_hull, s.readings.encoder_rph, sim.config.vessel.nest)
         return jnp.stack([own, s.readings.platform_rp, exact]) - truth
 
     def body(s: SimState, _: None):

@@ -66,6 +66,9 @@ class Readings(NamedTuple):
     gps_vel: jax.Array  # (3,)
     heading: jax.Array  # ()
     yaw_rate: jax.Array  # () gyro z, bias-corrected
+    #: (3,) deck-relative roll, pitch, heave of the top plate from the leg encoders' forward
+    #: kinematics; filled by the simulator (`nest_mjx.sim.nest_attitude`), None straight from `sense`.
+    encoder_rph: jax.Array | None = None
 
 
 @jax.tree_util.register_static

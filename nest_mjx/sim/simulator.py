@@ -23,7 +23,6 @@ import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
-from nest_mjx.nest.kinematics import forward_kinematics
 from nest_mjx.nest.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
 from nest_mjx.rotations import quat_from_rpy, tilt
 from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, sense
@@ -77,8 +76,8 @@ class Simulator:
         return tilt(self.layout.hull_motion(state.data).quat), tilt(self.layout.plate_motion(state.data).quat)
 
     def nest_error_one(self, state: SimState) -> jax.Array:
-        """Setpoint minus the encoder-measured deck-relative platform (roll, pitch), (2,)."""
-        roll, pitch, _ = forward_kinematics(self.config.vessel.nest, self.layout.leg_lengths(state.data))
+        """Setpoint minus the encoder-measured deck-relative platform (roll, pitch) (`Readings.encoder_rph`), (2,)."""
+        roll, pitch, _ = state.readings.encoder_rph
         return jnp.stack([state.setpoint.roll - roll, state.setpoint.pitch - pitch])
 
     # --- one env ----------------------------------------------------------------------
@@ -112,7 +111,7 @@ class Simulator:
         return state._replace(sensors=sensors, readings=self._fused(readings, sensors, state.data))
 
     def _fused(self, readings: Readings, sensors: SensorState, data: mjx.Data) -> Readings:
-        """The readings with the platform attitude blended through the hull (`SensorSuite.encoder_weight`)."""
+        """The readings with the encoders' attitude and the platform attitude blended through the hull (`SensorSuite.encoder_weight`)."""
         cfg = self.config
         return fuse_platform_attitude(readings, sensors, self.layout.leg_lengths(data), cfg.vessel.nest, cfg.sensors.encoder_weight)
 
