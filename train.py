@@ -1,11 +1,16 @@
-"""Train the SAC deck stabiliser over many sea states at once: `python train.py --sea rough`.
+"""Train the SAC deck stabiliser and then the lander on the deck it holds level: `python train.py --sea rough`.
 
-Writes a run folder (default runs/stabiliser-<sea>-<time>): config.json, metrics.csv,
+`--agent stabiliser|lander|all` (default all). `all` trains the stabiliser, then the lander
+on it, in one run folder (default runs/<sea>-<time>) holding a complete run folder for each,
+stabiliser/ and lander/; `--resume` of it continues whichever is unfinished. `--agent lander`
+lands on `--stabiliser PATH` (default the shipped weights/stabiliser.npz). Each agent's run
+folder (default runs/<agent>-<sea>-<time>): config.json, metrics.csv,
 log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
 logged; `--resume DIR` continues it exactly, row for row and bit for bit, also after a kill,
 which loses at most the time since the last checkpoint), policy.npz (the
-exported actor, numpy-only inference), and learning_curve.png (efficacy against wall time, redrawn
-at every checkpoint and at the end; matplotlib is a main dependency; a run that cannot import it
+exported policy, numpy-only inference: the stabiliser's actor or the lander's Transformer), and
+learning_curve.png (against wall time: the stabiliser's efficacy; the lander's landing success,
+centre distance and mission time; redrawn at every checkpoint and at the end; matplotlib is a main dependency; a run that cannot import it
 says it skipped the figure, and why). A tqdm bar on stderr counts the epochs with an ETA where
 stderr is a terminal (`--quiet`: never); stdout and log.txt carry one line per epoch. It sizes
 itself to the machine: thousands of envs on a GPU, a small batch that finishes in minutes on a CPU.
@@ -13,7 +18,7 @@ Bad input exits with status 2 and one `train.py: ...` line, before anything is w
 a flag given with --resume that differs from the run's recorded setting, and a checkpoint or
 config.json that this version of the code would not continue exactly. A write that fails
 mid-run (a full disk, a read-only folder) exits with status 1 and one line; the last good
-checkpoint stays. (The lander joins later.)
+checkpoint stays. `--envs`, `--steps`, `--seed` and `--max-minutes` apply to each agent trained.
 """
 
 from __future__ import annotations
@@ -22,7 +27,6 @@ import argparse
 import csv
 import dataclasses
 import json
-import math
 import os
 import signal
 import sys
@@ -33,36 +37,32 @@ from typing import IO, TYPE_CHECKING
 from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
+from agents.recipes import AGENTS, CPU_MAX_ENVS, EPISODE_STEPS, LANDER_SUITE, default_size
 from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_float, positive_int, seed
 
 if TYPE_CHECKING:  # jax-heavy: imported once the input is known to be good
-    from agents.sac_train import SACTrainConfig
+    from agents.recipes import Recipe
 
 SEAS = ("calm", "moderate", "rough", "mixed")
-CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (docs/xla_cpu_batch_hang.py)
-SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per epoch beside the env metrics
-# Discount: a 2-step horizon. The Nest answers a rate command within ~3 control steps (the
-# legs' 60 ms lag), the reward is dense, and the memoryless policy cannot exploit wave
-# prediction further ahead, so longer horizons mostly add variance to Q. Chosen on the
-# training efficacy (random training seas, not the evaluation trials) of the CPU default
-# run, two seeds each: 0.95: 78/76 %, 0.9: 82/81 %, 0.8: 85/84 %, 0.7: 88/86 %, 0.5: 89/88 %,
-# 0.3: 88/86.5 % (BENCHMARKS.md).
-GAMMA = 0.5
-# 60 s episodes at the 50 Hz control rate: every episode starts from sensor power-on, and
-# the stabilised Nest needs 20-40 s to settle after it (bench/cold_start.py), so most of what the agent sees is
-# the aligned plant it will run on, with the cold start still in every episode.
-EPISODE_STEPS = 3000
 CHECKPOINT_SECONDS = 120.0  # default wall time between checkpoints (the replay buffer makes them large)
-RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors")  # what a run keeps; with --resume they may only repeat it
+RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "stabiliser")  # a run keeps them; --resume may only repeat them
+ROOT = os.path.dirname(os.path.abspath(__file__))
+SHIPPED_STABILISER = os.path.join(ROOT, "weights", "stabiliser.npz")
+AGENT_CHOICES = (*AGENTS, "all")
 
 
 def _parser() -> OneLineParser:
     parser = OneLineParser(prog="train.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--agent", choices=AGENT_CHOICES, help="what to train (default all: the stabiliser, then the "
+                        "lander on it; --resume keeps the run's own)")
+    parser.add_argument("--stabiliser", metavar="PATH", help="the lander lands on this stabiliser policy file (--agent "
+                        "lander; default weights/stabiliser.npz)")
     parser.add_argument("--sea", choices=SEAS, help="sea-state band to train on (default rough)")
-    parser.add_argument("--envs", type=positive_int, help="parallel envs (default: 1024 on a GPU, 32 on a CPU)")
+    parser.add_argument("--envs", type=positive_int, help="parallel envs (default: stabiliser 1024 on a GPU, 32 on a CPU; "
+                        "lander 2048 and 16)")
     parser.add_argument("--steps", type=positive_int, help="env transitions in all (default: sized to the machine)")
     parser.add_argument("--seed", type=seed, help="(default 0)")
-    parser.add_argument("--out", help="run folder (default runs/stabiliser-<sea>-<time>)")
+    parser.add_argument("--out", help="run folder (default runs/<agent>-<sea>-<time>, runs/<sea>-<time> for all)")
     parser.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     parser.add_argument("--max-minutes", type=positive_float, metavar="M",
                         help="stop after the epoch that passes M minutes of wall time, checkpointed and exported")
@@ -76,63 +76,110 @@ def _parser() -> OneLineParser:
 
 
 def _settings(args: argparse.Namespace, parser: OneLineParser) -> tuple[dict, str]:
-    """The run's settings and folder: from the old run on --resume, else from the flags and the machine."""
+    """A single-agent run's settings and folder: from the old run on --resume, else from the flags and the machine."""
     if args.resume:
-        config_path = os.path.join(args.resume, "config.json")
-        if not os.path.isfile(config_path) or not os.path.isfile(os.path.join(args.resume, "checkpoint.npz")):
-            parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
-        with open(config_path, encoding="utf-8") as f:
-            recorded = json.load(f)
+        return _recorded(args.resume, args, parser), args.resume
+    agent = args.agent or "stabiliser"
+    sea = args.sea or "rough"
+    folder = args.out or os.path.join("runs", f"{agent}-{sea}-{time.strftime('%Y%m%d-%H%M%S')}")
+    return _new_settings(agent, args, parser, folder, args.stabiliser or SHIPPED_STABILISER), folder
+
+
+def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> dict:
+    """The settings in an agent's run folder, refusing flags that differ from them."""
+    config_path = os.path.join(folder, "config.json")
+    if not os.path.isfile(config_path) or not os.path.isfile(os.path.join(folder, "checkpoint.npz")):
+        parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
+    with open(config_path, encoding="utf-8") as f:
+        recorded = json.load(f)
+    recorded.setdefault("agent", "stabiliser")  # a run from before --agent: the stabiliser's
+    if recorded["agent"] == "stabiliser":
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
-        for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
-            given = getattr(args, flag)
-            if given is not None and given != recorded[flag]:
-                parser.error(f"--{flag} {given}: the run in {args.resume!r} trains with {recorded[flag]!r} "
-                             "(--resume keeps the run's settings)")
-        if args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
-            parser.error(f"--out {args.out!r}: --resume continues the run in {args.resume!r}, in place")
-        return recorded, args.resume
+    for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
+        given = getattr(args, flag)
+        if given is not None and given != recorded.get(flag):
+            why = f"trains with {recorded[flag]!r}" if flag in recorded else f"({recorded['agent']}) takes no --{flag}"
+            parser.error(f"--{flag} {given}: the run in {args.resume!r} {why} (--resume keeps the run's settings)")
+    return recorded
+
+
+def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, folder: str, stabiliser: str) -> dict:
+    """A new run's settings for one agent, sized to the machine unless the flags say otherwise."""
     import jax
 
     gpu = jax.devices()[0].platform == "gpu"
-    envs = args.envs or (1024 if gpu else 32)
+    default_envs, default_steps = default_size(agent, gpu)
+    envs = args.envs or default_envs
     if not gpu and envs > CPU_MAX_ENVS:
         parser.error(f"--envs {envs}: on a CPU at most {CPU_MAX_ENVS} (XLA:CPU hangs in a wider batched mjx.step; "
                      "docs/xla_cpu_batch_hang.py)")
-    steps = args.steps or (envs * 25_000 if gpu else 40_000)
+    steps = args.steps or default_steps(envs)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
-    sea = args.sea or "rough"
-    folder = args.out or os.path.join("runs", f"stabiliser-{sea}-{time.strftime('%Y%m%d-%H%M%S')}")
     if os.path.exists(os.path.join(folder, "checkpoint.npz")):
         parser.error(f"{folder!r} already holds a run; use --resume {folder} or another --out")
-    settings = {"sea": sea, "envs": envs, "steps": steps, "seed": args.seed or 0, "episode_steps": EPISODE_STEPS,
-                "sensors": args.sensors or "as-built", "device": jax.devices()[0].device_kind}
-    return settings, folder
+    common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0}
+    if agent == "stabiliser":
+        return common | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built",
+                         "device": jax.devices()[0].device_kind}
+    return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
 
 
-def _train_config(settings: dict) -> SACTrainConfig:
-    from agents.sac import SACConfig
-    from agents.sac_train import SACTrainConfig
+def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, str, bool]]:
+    """(settings, folder, resumed) of every agent run this call trains, in order."""
+    if args.stabiliser and args.agent in (None, "all", "stabiliser") and not (args.resume and args.agent is None):
+        parser.error(f"--stabiliser {args.stabiliser!r} is for --agent lander (all trains its own stabiliser)")
+    if args.resume and os.path.isfile(os.path.join(args.resume, "config.json")):  # a single agent's run
+        settings, folder = _settings(args, parser)
+        if args.agent not in (None, settings["agent"]):
+            parser.error(f"--agent {args.agent}: the run in {args.resume!r} trains the {settings['agent']}")
+        return [(settings, folder, True)]
+    if args.agent in ("stabiliser", "lander"):
+        if args.resume:
+            parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
+        settings, folder = _settings(args, parser)
+        if args.agent == "lander":
+            _check_stabiliser(settings["stabiliser"], parser)
+        return [(settings, folder, False)]
+    parent = args.resume or args.out or os.path.join("runs", f"{args.sea or 'rough'}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if args.resume and not any(os.path.isfile(os.path.join(parent, a, "config.json")) for a in AGENTS):
+        parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
+    plan = []
+    for agent in AGENTS:
+        folder = os.path.join(parent, agent)
+        if args.resume and os.path.isfile(os.path.join(folder, "config.json")):
+            settings = _recorded(folder, args, parser)
+            if not _finished(os.path.join(folder, "checkpoint.npz")):
+                plan.append((settings, folder, True))
+        else:
+            stabiliser = os.path.join(parent, "stabiliser", "policy.npz")
+            plan.append((_new_settings(agent, args, parser, folder, stabiliser), folder, False))
+    return plan
 
-    envs = settings["envs"]
-    wide = envs >= 256  # a GPU-sized batch: one env step feeds several large-batch updates
-    batch = 1024 if wide else 256
-    steps_per_epoch = max(10, min(100, 50_000 // envs)) // 2 * 2
-    return SACTrainConfig(
-        num_envs=envs,
-        total_env_steps=settings["steps"],
-        warmup_steps=min(10 * envs * 10, settings["steps"] // 10),
-        updates_per_step=4 if wide else 8,
-        steps_per_update=1,
-        buffer_capacity=max(min(2_000_000, settings["steps"]), 2 * batch),
-        steps_per_epoch=steps_per_epoch,
-        seed=settings["seed"],
-        sac=SACConfig(batch_size=batch, init_alpha=0.1, gamma=GAMMA),
-    )
+
+def _finished(checkpoint: str) -> bool:
+    """Whether the checkpoint is the last of its run (its final save, or the stop at --max-minutes)."""
+    from agents.checkpoint import checkpoint_extra
+
+    try:
+        return bool(checkpoint_extra(checkpoint).get("finished", False))
+    except (OSError, ValueError):
+        return False
 
 
-def _code_differences(recorded: dict, config: SACTrainConfig) -> list[str]:
+def _check_stabiliser(path: str, parser: OneLineParser) -> None:
+    """Refuse a --stabiliser that is not a stabiliser policy file."""
+    from agents.inference import Policy
+
+    try:
+        policy = Policy.load(path)
+    except (OSError, ValueError) as err:
+        parser.error(f"cannot use --stabiliser {path!r}: {err}")
+    if (policy.obs_dim, policy.action_dim) != (10, 2):
+        parser.error(f"--stabiliser {path!r} maps {policy.obs_dim} -> {policy.action_dim}, the stabiliser needs 10 -> 2")
+
+
+def _code_differences(recorded: dict, config: object) -> list[str]:
     """`field: recorded -> now` where the training config this code builds differs from the one in config.json.
 
     Another version of the code (other hyperparameters, another network) would continue a checkpoint
@@ -156,8 +203,13 @@ def _write_rows(f, rows: list[dict]) -> None:
     writer.writerows(rows)
 
 
-def _plot(rows: list[dict], folder: str) -> str | None:
-    """Write learning_curve.png; or, where matplotlib cannot be imported, write nothing and return why."""
+STABILISER_CURVE = (("efficacy_pct", "training efficacy (%)"),)
+
+
+def _plot(rows: list[dict], folder: str, curve: tuple[tuple[str, str], ...] = STABILISER_CURVE,
+          title: str = "SAC deck stabiliser") -> str | None:
+    """Write learning_curve.png (a panel per (column, label) of `curve` against wall time); or, where matplotlib
+    cannot be imported, write nothing and return why."""
     try:
         import matplotlib
 
@@ -165,60 +217,83 @@ def _plot(rows: list[dict], folder: str) -> str | None:
         import matplotlib.pyplot as plt
     except ImportError as err:
         return f"learning_curve.png skipped: matplotlib cannot be imported ({err}); pip install matplotlib"
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot([r["wall_s"] for r in rows], [r["efficacy_pct"] for r in rows])
-    ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("training efficacy (%)")
-    ax.set_title("SAC deck stabiliser")
+    fig, axes = plt.subplots(len(curve), 1, figsize=(6, 1.5 + 2.5 * len(curve)), sharex=True, squeeze=False)
+    for ax, (column, label) in zip(axes[:, 0], curve):
+        ax.plot([r["wall_s"] for r in rows], [r[column] for r in rows], marker="." if len(rows) < 50 else None)
+        ax.set_ylabel(label)
+    axes[-1, 0].set_xlabel("wall time (s)")
+    axes[0, 0].set_title(title)
+    fig.tight_layout()
     write_atomically(os.path.join(folder, "learning_curve.png"), lambda f: fig.savefig(f, format="png", dpi=100), "wb")
     plt.close(fig)
     return None
 
 
+TITLES = {"stabiliser": "SAC deck stabiliser", "lander": "PPO lander (multimodal Transformer)"}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Parse, build, train with progress and checkpoints, export; exit status."""
+    """Parse, plan, then train every planned agent run in order; exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
     if args.checkpoint_every < 0:
         parser.error(f"--checkpoint-every {args.checkpoint_every:g}: expected seconds >= 0")
-    settings, folder = _settings(args, parser)
+    plan = _plan(args, parser)
+    if not plan:
+        print(f"train.py: every agent of the run in {args.resume!r} has finished; nothing to continue")
+        return 0
+    for settings, folder, resumed in plan:
+        status = _train(settings, folder, resumed, args, parser)
+        if status:
+            return status
+    return 0
 
-    import jax
 
-    from agents.export import actor_policy
-    from agents.sac_train import load_checkpoint, make_train, save_checkpoint
-    from nest_mjx.envs.stabiliser import make_training_env
+def _recipe(settings: dict, folder: str, resumed: bool, parser: OneLineParser) -> Recipe:
+    """The agent's trainer from its settings; a setting or a code change that cannot train (exactly) is refused."""
+    from agents.recipes import RECIPES
     from nest_mjx.sensors.suite import SENSOR_SUITES
-    from nest_mjx.sim.simulator import SimConfig
 
-    if settings["sensors"] not in SENSOR_SUITES:
+    if settings["agent"] not in RECIPES:
+        parser.error(f"agent {settings['agent']!r} (config.json) is not one of {AGENTS}")
+    if settings["agent"] == "stabiliser" and settings["sensors"] not in SENSOR_SUITES:
         parser.error(f"sensors {settings['sensors']!r} (config.json) is not in nest_mjx.sensors.suite.SENSOR_SUITES "
                      f"{tuple(SENSOR_SUITES)}")
-    config = _train_config(settings)
-    differences = _code_differences(settings.get("train_config", {}), config) if args.resume else []
+    if settings["agent"] == "lander" and os.path.isfile(settings["stabiliser"]):
+        _check_stabiliser(settings["stabiliser"], parser)
+    recipe = RECIPES[settings["agent"]](settings)
+    differences = _code_differences(settings.get("train_config", {}), recipe.config) if resumed else []
     if differences:
-        parser.error(f"--resume {args.resume!r}: config.json was written by another version of the code, which "
+        parser.error(f"--resume {folder!r}: config.json was written by another version of the code, which "
                      f"trained with other settings ({'; '.join(differences)}); it cannot continue exactly")
-    sim_config = SimConfig(sensors=SENSOR_SUITES[settings["sensors"]])
-    env = make_training_env(settings["sea"], settings["episode_steps"], sim_config)
+    return recipe
+
+
+def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace, parser: OneLineParser) -> int:
+    """One agent's run: build, restore on resume, train with progress and checkpoints, export; exit status."""
+    import jax
+
+    from agents.checkpoint import load_checkpoint, save_checkpoint
+
     start = time.perf_counter()
-    init_fn, epoch_fn = make_train(env, config)
-    state = init_fn(jax.random.PRNGKey(settings["seed"]))
+    recipe = _recipe(settings, folder, resumed, parser)
+    config = recipe.config
+    state = recipe.init_fn(jax.random.PRNGKey(settings["seed"]))
     checkpoint = os.path.join(folder, "checkpoint.npz")
     rows: list[dict] = []
-    if args.resume:
+    if resumed:
         try:
             state, extra = load_checkpoint(checkpoint, state)
         except (OSError, ValueError) as err:  # a torn file, or one from another version of the code
-            parser.error(f"--resume {args.resume!r}: {err}")
+            parser.error(f"--resume {folder!r}: {err}")
         rows = extra.get("rows", [])
         saved_steps, logged_steps = int(state.env_steps), (rows[-1]["env_steps"] if rows else 0)
         if saved_steps != logged_steps:  # a checkpoint from before the fix: its state ran ahead of its rows
-            parser.error(f"--resume {args.resume!r}: the checkpoint holds {saved_steps} steps but its metrics end at "
+            parser.error(f"--resume {folder!r}: the checkpoint holds {saved_steps} steps but its metrics end at "
                          f"{logged_steps}; it cannot continue exactly (start a new run)")
     try:
         prepare_folder(folder)
-        if not args.resume:
+        if not resumed:
             write_atomically(os.path.join(folder, "config.json"), lambda f: json.dump(
                 settings | {"train_config": dataclasses.asdict(config)}, f, indent=2, default=str))
     except OSError as err:
@@ -226,8 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     log = open(os.path.join(folder, "log.txt"), "a", encoding="utf-8")
 
     # Epochs with an ETA on stderr (off with --quiet or where stderr is no terminal); stdout and the log are unchanged.
-    bar = tqdm(total=config.num_epochs, initial=len(rows), unit="epoch", desc="training", file=sys.stderr,
-               disable=True if args.quiet else None, dynamic_ncols=True)
+    bar = tqdm(total=config.num_epochs, initial=len(rows), unit="epoch", desc=f"training the {recipe.agent}",
+               file=sys.stderr, disable=True if args.quiet else None, dynamic_ncols=True)
 
     def say(line: str) -> None:
         tqdm.write(line, file=sys.stdout)  # clears the bar, prints the line, redraws the bar
@@ -235,25 +310,25 @@ def main(argv: list[str] | None = None) -> int:
         log.write(line + "\n")
         log.flush()
 
-    saved_epochs = len(rows) if args.resume else None  # what the checkpoint on disk holds
+    saved_epochs = len(rows) if resumed else None  # what the checkpoint on disk holds
 
-    def save() -> str | None:
+    def save(finished: bool = False) -> str | None:
         """The checkpoint, metrics.csv, policy.npz and learning_curve.png of the state after the last logged epoch,
         each atomically; returns why the figure was skipped, if it was."""
         nonlocal saved_epochs
-        save_checkpoint(checkpoint, state, {"rows": rows})
+        save_checkpoint(checkpoint, state, {"rows": rows, "finished": finished})
         saved_epochs = len(rows)
         if rows:
             write_atomically(os.path.join(folder, "metrics.csv"), lambda f: _write_rows(f, rows))
-        policy = actor_policy(state.train_state.actor, state.train_state.normalizer, config.sac.activation,
-                              config.sac.obs_clip)
-        write_atomically(os.path.join(folder, "policy.npz"), policy.save, "wb")
-        return _plot(rows, folder) if rows else None
+        write_atomically(os.path.join(folder, "policy.npz"), recipe.export(state).save, "wb")
+        return _plot(rows, folder, recipe.curve, TITLES[recipe.agent]) if rows else None
 
-    say(f"training the stabiliser on {settings['sea']} seas, sensors {settings['sensors']}: {config.num_envs} envs, "
+    what = (f"sensors {settings['sensors']}" if recipe.agent == "stabiliser"
+            else f"on the stabiliser {settings['stabiliser']}, render suite {settings['suite']}")
+    say(f"training the {recipe.agent} on {settings['sea']} seas, {what}: {config.num_envs} envs, "
         f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
     first_epoch = len(rows)
-    if args.resume:
+    if resumed:
         say(f"resuming after epoch {first_epoch} ({rows[-1]['env_steps'] if rows else 0} steps) from {checkpoint}")
     last_save = time.perf_counter()
     # Ctrl-C only asks to stop: the epoch in flight finishes and is logged, then the checkpoint is
@@ -278,39 +353,26 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for epoch in range(first_epoch, config.num_epochs):
             tick = time.perf_counter()
-            state, metrics = epoch_fn(state)
+            state, metrics = recipe.epoch_fn(state)
             fault_point("epoch")  # the epoch is in flight here (dispatched, not finished)
-            m = jax.device_get(metrics)
+            m = {k: v.item() for k, v in jax.device_get(metrics).items()}
             elapsed = time.perf_counter() - tick
-            deck, nest = float(m["env/deck_tilt_deg"]), float(m["env/nest_tilt_deg"])
-            row = {
-                "epoch": epoch + 1,
-                "env_steps": int(m["env_steps"]),
-                "wall_s": (rows[-1]["wall_s"] if rows else 0.0) + elapsed,
-                "steps_per_s": config.env_steps_per_epoch / elapsed,
-                "efficacy_pct": 100.0 * (1.0 - nest / deck) if deck > 0 else math.nan,
-                "below_1deg_pct": 100.0 * float(m["env/below_1deg"]),
-                "nest_tilt_deg": nest,
-                "deck_tilt_deg": deck,
-                "reward": float(m["reward"]),
-                "nonfinite_total": int(m["nonfinite_total"]),
-                **{k: float(m[k]) for k in SAC_DIAGNOSTICS},
-            }
+            row = {"epoch": epoch + 1, "env_steps": int(m["env_steps"]),
+                   "wall_s": (rows[-1]["wall_s"] if rows else 0.0) + elapsed} | recipe.row(m, elapsed)
             rows.append(row)
             bar.update(1)
-            bar.set_postfix_str(f"efficacy {row['efficacy_pct']:.1f} %", refresh=False)
+            column, label = recipe.headline
+            bar.set_postfix_str(f"{label} {row[column]:.1f} %", refresh=False)
             eta = (config.num_epochs - epoch - 1) * elapsed
             say(f"epoch {epoch + 1}/{config.num_epochs}  {row['env_steps']} steps  {row['steps_per_s']:.0f} steps/s  "
-                f"efficacy {row['efficacy_pct']:.1f} %  below 1 deg {row['below_1deg_pct']:.1f} %  "
-                f"Nest {nest:.3f} deg  non-finite {row['nonfinite_total']}  alpha {row['alpha']:.2g}  "
-                f"entropy {row['entropy']:.2f}  Q {row['q_mean']:.1f}  ETA {eta:.0f} s")
+                f"{recipe.line(row)}  ETA {eta:.0f} s")
             if interrupted:
                 break
             if epoch + 1 < config.num_epochs and time.perf_counter() - last_save >= args.checkpoint_every:
                 save()
                 last_save = time.perf_counter()
             if args.max_minutes and time.perf_counter() - start > 60.0 * args.max_minutes:
-                say(f"stopping at the {args.max_minutes:g}-minute limit after {row['env_steps']} steps")
+                say(f"stopping the {recipe.agent} at the {args.max_minutes:g}-minute limit after {row['env_steps']} steps")
                 break
         if interrupted and len(rows) < config.num_epochs:  # (in the last epoch, a Ctrl-C just lets the run finish)
             save()
@@ -332,7 +394,7 @@ def main(argv: list[str] | None = None) -> int:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, previous_handler)
     try:
-        skipped = save()
+        skipped = save(finished=True)
     except OSError as err:
         return _write_failed(err, folder, saved_epochs, log)
     if skipped:

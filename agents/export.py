@@ -1,4 +1,7 @@
-"""Export a trained actor (JAX params + observation normaliser) to the numpy policy file of `agents.inference`.
+"""Export trained agents to their numpy policy files: the stabiliser's actor (`agents.inference`) and the lander
+(`agents.lander_inference`).
+
+The stabiliser:
 
 Only the deterministic path is exported: the torso layers and the mean head, so
 the file holds a plain MLP obs_dim -> hidden... -> action_dim (the paper's
@@ -11,7 +14,9 @@ import jax
 import numpy as np
 
 from agents import networks
+from agents.fusion import FusionConfig, encoder_weights
 from agents.inference import Policy
+from agents.lander_inference import LanderPolicy
 from agents.normalizer import NormalizerState, std
 
 
@@ -39,3 +44,9 @@ def actor_policy(
         action_low=_f32(action_low),
         action_high=_f32(action_high),
     )
+
+
+def lander_policy(params: dict, nav_norm: NormalizerState, config: FusionConfig) -> LanderPolicy:
+    """The numpy `LanderPolicy` of the lander's encoder and policy head (the training-only heads stay behind)."""
+    weights = encoder_weights(params, nav_norm.mean, std(nav_norm))
+    return LanderPolicy.from_parts(config.spec, {k: np.asarray(v, np.float32) for k, v in weights.items()})

@@ -20,9 +20,12 @@ action, rescaled from (-1, 1) to [low, high]. Computation is float32.
 """
 
 from collections.abc import Callable, Mapping, Sequence
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from agents.lander_inference import LanderPolicy
 
 FORMAT_VERSION = 1
 
@@ -105,6 +108,13 @@ class Policy:
                 x = act(x)
         unit = np.tanh(x)
         return self.action_low + (unit + np.float32(1.0)) * np.float32(0.5) * (self.action_high - self.action_low)
+
+
+def load_lander(path: str) -> "LanderPolicy":
+    """The learned lander's file (`agents.lander_inference.LanderPolicy`), validated; one-line ValueError if it is not."""
+    from agents.lander_inference import LanderPolicy
+
+    return LanderPolicy.load(path)
 
 
 def read_npz(path: str, what: str) -> dict[str, np.ndarray]:

@@ -1,4 +1,4 @@
-"""The exported policy file run in JAX: the same function as `agents.inference.Policy`, jittable.
+"""The exported policy files run in JAX: the same functions as `agents.inference.Policy` and the lander's, jittable.
 
 Evaluation runs a trained policy inside the jitted, batched simulator, where numpy
 cannot go; this applies the validated file's arrays with jax.numpy, with the formula
@@ -11,6 +11,7 @@ actions match the numpy policy to ~1e-6 (tests/test_inference_numpy_only.py).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import jax
@@ -18,6 +19,7 @@ import jax.numpy as jnp
 
 from agents.networks import ACTIVATIONS
 from agents.inference import Policy
+from agents.lander_inference import LanderPolicy, lander_logits
 
 
 class PolicyParams(NamedTuple):
@@ -59,4 +61,23 @@ def apply_policy(params: PolicyParams, obs: jax.Array, activation: str) -> jax.A
     return params.action_low + (unit + 1.0) * 0.5 * (params.action_high - params.action_low)
 
 
-__all__ = ["PolicyParams", "apply_policy", "policy_params"]
+def policy_stabiliser(policy: Policy) -> tuple[Callable, PolicyParams, tuple]:
+    """The stabiliser's policy file as a stabiliser of the simulator (`nest_mjx.control.stabilisers.Stabiliser`)."""
+    from nest_mjx.control.stabilisers import make_policy_stabiliser
+
+    params, activation = policy_params(policy)
+    return make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation)), params, ()
+
+
+def lander_actor(lander: LanderPolicy) -> Callable[[Mapping[str, jax.Array]], jax.Array]:
+    """The lander file's greedy action ids (...) for (batched) `nest_landing` observations, jittable, full float32."""
+    params = {k: jnp.asarray(v) for k, v in lander.params.items()}
+
+    def act(obs: Mapping[str, jax.Array]) -> jax.Array:
+        with jax.default_matmul_precision("highest"):
+            return jnp.argmax(lander_logits(params, obs, lander.spec, jnp), axis=-1).astype(jnp.int32)
+
+    return act
+
+
+__all__ = ["PolicyParams", "apply_policy", "lander_actor", "policy_params", "policy_stabiliser"]

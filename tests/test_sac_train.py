@@ -9,7 +9,8 @@ import pytest
 from brax.envs.base import Env, State
 
 from agents.sac import SACConfig, TrainState, greedy_action
-from agents.sac_train import LoopState, SACTrainConfig, load_checkpoint, make_train, save_checkpoint, train_loop
+from agents.checkpoint import load_checkpoint, save_checkpoint
+from agents.sac_train import LoopState, SACTrainConfig, make_train, train_loop
 
 DT = 0.1
 HORIZON = 50

@@ -5,6 +5,9 @@ forever); `FreshSeaAutoReset` resets finished envs with a fresh key instead, kee
 episode's true last observation in `info["last_obs"]`, and skips the reset computation
 entirely on steps where no env finished.
 
+`LandingAutoReset` restarts `nest_landing` for training: a finished landing relaunches
+on the sea that is running (no warm-up to pay again), a non-finite one resets onto a fresh sea.
+
 `StaggeredEpisodes` starts each env's episode clock at a random step, so the batch's
 time limits, and the sensor power-ons that follow them, fall apart instead of landing on
 the same step: measured on the CPU before it existed, a batch restarting in step filled
@@ -34,13 +37,8 @@ class FreshSeaAutoReset(Wrapper):
             keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
             fresh = self.env.reset(keys)
             fresh.info["last_obs"] = state.info["last_obs"]
-            done = state.done.astype(bool)
-
-            def pick(new: jax.Array, old: jax.Array) -> jax.Array:
-                return jnp.where(done.reshape(done.shape + (1,) * (old.ndim - 1)), new, old)
-
             carried = {"last_obs": state.info["last_obs"], "truncation": state.info["truncation"], "nonfinite": state.info["nonfinite"]}
-            merged = jax.tree.map(pick, fresh.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
+            merged = _pick(state.done > 0, fresh.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
             merged.info.update(carried)
             return merged
 
@@ -61,4 +59,40 @@ class StaggeredEpisodes(Wrapper):
         return state
 
 
-__all__ = ["FreshSeaAutoReset", "StaggeredEpisodes"]
+ENDED_KEYS = ("nonfinite", "outcome", "center_distance", "mission_time")  # the finished step's, kept in info["ended"]
+
+
+class LandingAutoReset(Wrapper):
+    """Batched `nest_landing` (wraps the single-env `NestLandingEnv`) with restarts for training.
+
+    After every batched step, `info["ended"]` holds that step's `ENDED_KEYS` before any
+    restart (the episode statistics and the trainer's validity read them), then every
+    finished env restarts with a fresh key: relaunched on its running sea, or reset on a
+    fresh one where its physics went non-finite. The step's reward and done are kept.
+    """
+
+    def reset(self, rng: jax.Array) -> State:
+        state = jax.vmap(self.env.reset)(rng)
+        return state.replace(info=state.info | {"ended": {k: state.info[k] for k in ENDED_KEYS}})
+
+    def step(self, state: State, action: jax.Array) -> State:
+        state = jax.vmap(self.env.step)(state.replace(info={k: v for k, v in state.info.items() if k != "ended"}), action)
+        ended = {k: state.info[k] for k in ENDED_KEYS}
+
+        def restart(state: State) -> State:
+            keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
+            new = jax.vmap(self.env.relaunch)(state, keys)
+            broken = state.info["nonfinite"]
+            new = jax.lax.cond(jnp.any(broken), lambda: _pick(broken, jax.vmap(self.env.reset)(keys), new), lambda: new)
+            return _pick(state.done > 0, new.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
+
+        state = jax.lax.cond(jnp.any(state.done > 0), restart, lambda s: s, state)
+        return state.replace(info=state.info | {"ended": ended})
+
+
+def _pick(where: jax.Array, new: State, old: State) -> State:
+    """Per env (leading axis): `new` where `where`, else `old`."""
+    return jax.tree.map(lambda a, b: jnp.where(where.reshape(where.shape + (1,) * (b.ndim - 1)), a, b), new, old)
+
+
+__all__ = ["ENDED_KEYS", "FreshSeaAutoReset", "LandingAutoReset", "StaggeredEpisodes"]

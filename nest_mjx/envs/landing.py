@@ -32,9 +32,10 @@ ends crashed (water, hull, touchdown), -5 when lost or timed out; 0 on a non-fin
 step. done: the outcome is decided, or the physics went non-finite.
 
 Reset: a sea state from the band (as `nest_stabiliser`), the hull settled on the local
-surface, `warmup_s` of the stabiliser running (the UAV parked `PARKED` high, falling freely,
-motors off), then the start drawn relative to the pad's
-pose (`sample_start`), the UAV placed and powered on, and the judge started.
+surface, `warmup_s` of the stabiliser running (the UAV parked `PARKED` high, held at rest,
+motors off, not judged), then the launch: the start drawn relative to the pad's pose
+(`sample_start`), the UAV placed and powered on, and the judge started. `relaunch` is a
+launch alone, on the sea that is running (training restarts: `LandingAutoReset`).
 
 Not modelled: the rendered pad pose is the one of the last physics step's forward pass
 (5 ms behind the hull's, `UavLayout`).
@@ -67,7 +68,7 @@ from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
 DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # seas from any direction, as `nest_stabiliser` draws them
-PARKED = (0.0, 0.0, 500.0)  # m: where the UAV waits out the warm-up, falling freely (500 m takes 10 s)
+PARKED = (0.0, 0.0, 500.0)  # m: where the UAV waits out the warm-up, held at rest (out of every sensor's way)
 LANDED_BONUS, CRASH_PENALTY, LOST_PENALTY = 10.0, -10.0, -5.0
 _CRASHED = (LandingOutcome.CRASHED_WATER, LandingOutcome.CRASHED_HULL, LandingOutcome.CRASHED_TOUCHDOWN)
 
@@ -187,16 +188,32 @@ class NestLandingEnv(Env):
     # --- Brax API ------------------------------------------------------------------------------
     def reset(self, rng: jax.Array) -> State:
         """A fresh sea, the hull settled and the stabiliser warmed up, the UAV started near the pad (module docstring)."""
-        k_sea, k_sim, k_start, k_uav, k_draw, k_render, k_next = jax.random.split(rng, 7)
+        k_sea, k_sim, k_launch = jax.random.split(rng, 3)
         sea = sample_sea_states(k_sea, 1, BANDS[self.sea], DIRECTIONS_DEG)
         spectrum, sea = jax.tree.map(lambda x: x[0], (make_spectrum(self.sim.config.grid, sea), sea))
         sim = self.sim.settle_on_surface(self.sim.reset_one(k_sim, spectrum, sea))
         sim = sim._replace(data=self.layout.place(sim.data, jnp.asarray(PARKED), jnp.zeros(())))
         sim, memory, bad = self._control(sim, self.stabiliser[2], self.warmup_steps)
+        return self._launch(sim, memory, bad, k_launch)
+
+    def relaunch(self, state: State, rng: jax.Array) -> State:
+        """A new landing from a fresh start on the same running sea: the vessel, the Nest and the stabiliser carry on.
+
+        A training restart that costs no warm-up (`LandingAutoReset`): the start, the UAV's
+        power-on, the degradation draw and the judge are new, the sea state is the one that
+        has been running. Never for a non-finite state (that needs `reset`).
+        """
+        landing: LandingState = state.pipeline_state
+        return self._launch(landing.sim, landing.memory, state.info["nonfinite"], rng)
+
+    def _launch(self, sim: SimState, memory: Any, bad: jax.Array, rng: jax.Array) -> State:
+        """The start drawn relative to the pad's pose now, the UAV placed and powered on, the judge started."""
+        k_start, k_uav, k_draw, k_render, k_next = jax.random.split(rng, 5)
         start = sample_start(k_start, self.task, self.layout.pad_pose(sim.data)[0])
         data = self.layout.place(sim.data, start.pos, start.yaw)
         dt = self.sim.config.vessel.timestep
-        data, uav = uav_start(k_uav, self.sim.mjx_model, data, self.layout, sea.wind_speed, sea.wind_direction, dt, self.uav)
+        data, uav = uav_start(k_uav, self.sim.mjx_model, data, self.layout, sim.sea.wind_speed, sim.sea.wind_direction,
+                              dt, self.uav)
         sim = sim._replace(data=data, payload=start_state(uav))
         degradation = draw_degradation(self.render.suite, k_draw)
         obs, pad_rays = self._sense(sim, degradation, k_render)

@@ -9,8 +9,9 @@ happen, and this hook is the only code that runs at that rate. What the judge ne
 from the sensors (whether the marker is in view) is set by the env at each render.
 
 `init` gives a parked UAV: motors off, its estimator powered on at the model's default
-pose; the env places it, powers it on (`vehicle.uav_start`) and starts the judge
-(`start_state`) at reset.
+pose, held weightless where the env parks it (an external force cancels its weight, so it
+stays at rest through any warm-up, and nothing of it is stepped or judged); the env
+places it, powers it on (`vehicle.uav_start`) and starts the judge (`start_state`) at launch.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ class PayloadState(NamedTuple):
     monitor: LandingMonitor
     time: jax.Array  # () s since the episode's start (the UAV's power-on)
     marker_seen: jax.Array  # () bool, from the env's latest render
+    parked: jax.Array  # () bool: held weightless at rest, motors off, not judged (before the launch)
 
 
 @functools.lru_cache(maxsize=8)
@@ -69,11 +71,11 @@ def hold_command() -> TwistCommand:
     return TwistCommand(jnp.zeros(2, jnp.float32), zero, zero)
 
 
-def start_state(uav: UavState) -> PayloadState:
+def start_state(uav: UavState, parked: bool = False) -> PayloadState:
     """An episode's first payload state around `uav` (e.g. from `uav_start`): time 0, holding, marker in view."""
     return PayloadState(
         uav=uav, command=hold_command(), monitor=monitor_init(), time=jnp.zeros((), jnp.float32),
-        marker_seen=jnp.ones((), bool),
+        marker_seen=jnp.ones((), bool), parked=jnp.asarray(parked),
     )
 
 
@@ -99,12 +101,15 @@ class UavPayload:
             motors=jnp.zeros(4, jnp.float32), nav=nav, control=controller_init(nav_estimate(nav)), gust=gust_init(k_gust),
             key=k_next,
         )
-        return start_state(uav)
+        return start_state(uav, parked=True)
 
     def substep(
         self, state: PayloadState, model: mujoco.MjModel, data: mjx.Data, heads: WaveField, sea: SeaState, dt: float
     ) -> tuple[PayloadState, jax.Array]:
-        """Judge the instant `data` shows, then one step of the UAV's systems: (new state, its `xfrc_applied`)."""
+        """Judge the instant `data` shows, then one step of the UAV's systems: (new state, its `xfrc_applied`).
+
+        Parked: the state as it was and a wrench that cancels the UAV's weight (it rests where it was placed).
+        """
         layout = UavLayout(model, self.config.quad)
         points = layout.check_points(data)
         clearance = jnp.min(points[:, 2] - sample_height(heads, points[None])[0])
@@ -116,8 +121,10 @@ class UavPayload:
             state.uav, layout.motion(data), layout.accel(data), state.command, sea.wind_speed, sea.wind_direction, dt,
             self.config,
         )
-        state = state._replace(uav=uav, monitor=monitor, time=state.time + dt)
-        return state, layout.xfrc(wrench)
+        flown = state._replace(uav=uav, monitor=monitor, time=state.time + dt)
+        weightless = jnp.concatenate([-model.body_mass[layout.body_id] * jnp.asarray(model.opt.gravity), jnp.zeros(3)])
+        state = jax.tree.map(lambda held, new: jnp.where(state.parked, held, new), state, flown)
+        return state, layout.xfrc(jnp.where(state.parked, weightless.astype(jnp.float32), wrench))
 
 
 __all__ = ["PayloadState", "UavPayload", "hold_command", "hull_box", "start_state"]
