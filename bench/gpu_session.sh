@@ -4,7 +4,7 @@
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
 # 4 x 85 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweepsmall coldstart tune train paper trials1000 ideal
+#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -40,9 +40,12 @@ for stage in $stages; do
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
-            step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" train python3 train.py --sea mixed --max-minutes "$minutes" --out "$out/mixed"
+            step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" train python3 train.py --agent stabiliser --sea mixed --max-minutes "$minutes" --out "$out/mixed"
             rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt"
             policy="$out/mixed/policy.npz" ;;
+        lander)
+            step "$(awk "BEGIN {print int(60 * $minutes + 150)}")" lander python3 train.py --agent lander --stabiliser "$policy" --sea rough --max-minutes "$minutes" --out "$out/lander"
+            rm -f "$out/lander/checkpoint.npz" ;;
         paper)
             for c in $controllers; do
                 step 90 "paper_$c" python3 eval.py --controller "$c" $(weights "$c") --trials paper --json "$out/paper_$c.json"
