@@ -32,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from nest_mjx.control.stabilisers import baseline, observe  # noqa: E402
+from nest_mjx.control.stabilisers import baseline, closed_loop  # noqa: E402
 from nest_mjx.evaluation.trials import sea_states  # noqa: E402
 from nest_mjx.rotations import rpy_from_quat  # noqa: E402
 from nest_mjx.sensors.attitude_filter import AttitudeParams, attitude_power_on, attitude_update, roll_pitch  # noqa: E402
@@ -126,22 +126,12 @@ def edges(winner: dict[str, float]) -> list[str]:
 
 def nest_tilt_windows(sim: Simulator, sea, controller: str, steps: int) -> np.ndarray:
     """Mean Nest tilt (deg) over the seas, per 10-s window since power-on, for a baseline controller."""
-    stabiliser, params, memory = baseline(controller, sim)
-    batch = sea.wind_speed.shape[0]
     state = jax.vmap(sim.settle_on_surface)(sim.reset(jax.random.PRNGKey(1), sea))
-    memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
-    act = jax.vmap(stabiliser, in_axes=(None, 0, 0))
-
-    def body(carry, _):
-        state, memory = carry
-        command, memory = act(params, observe(sim, state), memory)
-        state = sim.step(state, command)
-        return (state, memory), jax.vmap(sim.tilts)(state)[1]
-
-    _, nest = jax.jit(lambda s, m: jax.lax.scan(body, (s, m), None, length=steps))(state, memory)
+    nest_tilt = lambda s: jax.vmap(sim.tilts)(s)[1]  # noqa: E731
+    nest = jax.jit(lambda s: closed_loop(sim, baseline(controller, sim), s, steps, nest_tilt))(state)
     per_window = round(WINDOW_S / sim.config.control_dt)
     nest = np.degrees(np.asarray(nest))[: steps // per_window * per_window]
-    return nest.reshape(-1, per_window, batch).mean(axis=(1, 2))
+    return nest.reshape(-1, per_window, sea.wind_speed.shape[0]).mean(axis=(1, 2))
 
 
 def warmup_from(windows: np.ndarray, tolerance: float = 0.10) -> float:

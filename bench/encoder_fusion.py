@@ -32,9 +32,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from eval import policy_stabiliser  # noqa: E402
-from nest_mjx.control.stabilisers import baseline, observe  # noqa: E402
+from nest_mjx.control.stabilisers import baseline, closed_loop  # noqa: E402
 from nest_mjx.evaluation.report import WARMUP_S  # noqa: E402
-from nest_mjx.evaluation.trials import SENSOR_STREAM, sea_states  # noqa: E402
+from nest_mjx.evaluation.trials import SENSOR_STREAM, run_trials, sea_states  # noqa: E402
 from nest_mjx.rotations import rpy_from_quat  # noqa: E402
 from nest_mjx.sensors.suite import SensorSuite  # noqa: E402
 from nest_mjx.sim.nest_attitude import platform_rp_through_hull  # noqa: E402
@@ -44,19 +44,19 @@ TUNING_SEED = 3_000_000  # apart from the evaluation's (0 .. 3N), the baselines'
 GRID = tuple(np.round(np.arange(0.0, 1.0001, 0.1), 2))
 
 
-def tuning_seas(count: int):
-    """`count` seas: calm / moderate / rough x directions over the full circle (offset from the cold start's)."""
+def tuning_seas(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`count` seas as (wind speed, direction deg, seed): calm / moderate / rough x directions over the full circle
+    (offset from the cold start's)."""
     per = max(1, count // 3)
     wind = np.repeat([2.0, 4.0, 6.0], per)
     direction = np.tile(np.arange(per) * 360.0 / per, 3) + 33.75
-    return sea_states(wind, direction, TUNING_SEED + np.arange(wind.size))
+    return wind, direction, TUNING_SEED + np.arange(wind.size)
 
 
-def closed_loop(sim: Simulator, stabiliser, sea, seconds: float, record: bool):
-    """One run of every sea from power-on; per scored step the Nest tilt (B,), and with `record` the estimates (B, 3, 2)."""
-    act_fn, params, memory = stabiliser
-    batch, dt = sea.wind_speed.shape[0], sim.config.control_dt
-    geom = sim.config.vessel.nest
+def estimates_along(sim: Simulator, stabiliser, seas, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """One run of every sea from power-on (the trials' sensor seeds); per scored step the Nest tilt (T, B) deg
+    and the plate roll/pitch estimates (T, B, 3, 2) rad: true, the platform filter's, through the hull."""
+    dt, geom = sim.config.control_dt, sim.config.vessel.nest
 
     def estimates(state):
         truth = rpy_from_quat(sim.layout.plate_motion(state.data).quat)[:2]
@@ -65,22 +65,17 @@ def closed_loop(sim: Simulator, stabiliser, sea, seconds: float, record: bool):
 
     def run(sea):
         state = sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)
-        mem = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
-        act = jax.vmap(act_fn, in_axes=(None, 0, 0))
+        record = lambda s: (jax.vmap(sim.tilts)(s)[1], jax.vmap(estimates)(s))  # noqa: E731
+        return closed_loop(sim, stabiliser, state, round(seconds / dt), record)
 
-        def body(carry, _):
-            state, mem = carry
-            command, mem = act(params, observe(sim, state), mem)
-            state = sim.step(state, command)
-            nest = jax.vmap(sim.tilts)(state)[1]
-            return (state, mem), (nest, jax.vmap(estimates)(state) if record else ())
-
-        _, out = jax.lax.scan(body, (state, mem), None, length=round(seconds / dt))
-        return out
-
-    nest, est = jax.jit(run)(sea)
+    nest, est = jax.jit(run)(sea_states(*seas))
     skip = round(WARMUP_S / dt)
-    return np.degrees(np.asarray(nest)[skip:]), (np.asarray(est)[skip:] if record else None)
+    return np.degrees(np.asarray(nest)[skip:]), np.asarray(est)[skip:]
+
+
+def mean_nest_tilt(sim: Simulator, name: str, stabiliser, seas, seconds: float) -> float:
+    """Mean Nest tilt (deg) over the seas' trials (`run_trials`: the same sensor seeds and scored window)."""
+    return float(np.mean(run_trials(name, *seas, scored_s=seconds - WARMUP_S, stabiliser=stabiliser, sim=sim)["mean_nest_tilt_deg"]))
 
 
 def blend_errors(est: np.ndarray) -> dict[float, float]:
@@ -100,17 +95,17 @@ def main() -> None:
     from agents.inference import Policy
 
     start = time.perf_counter()
-    sea = tuning_seas(args.seas)
+    seas = tuning_seas(args.seas)
     base = Simulator(SimConfig(sensors=dataclasses.replace(SensorSuite(), encoder_weight=0.0)))
 
     def stabiliser(name: str, sim: Simulator):
         return policy_stabiliser(Policy.load(args.weights)) if name == "sac" else baseline(name, sim)
 
-    record = {"device": jax.devices()[0].device_kind, "seas": int(sea.wind_speed.shape[0]), "seconds": args.seconds,
+    record = {"device": jax.devices()[0].device_kind, "seas": int(seas[0].size), "seconds": args.seconds,
               "warmup_s": WARMUP_S, "per_controller": {}}
     errors, nest_at_zero = {}, {}
     for name in args.controllers:
-        nest, est = closed_loop(base, stabiliser(name, base), sea, args.seconds, record=True)
+        nest, est = estimates_along(base, stabiliser(name, base), seas, args.seconds)
         errors[name], nest_at_zero[name] = blend_errors(est), float(nest.mean())
         print(f"{name:12s} rms estimate error (deg) by weight: "
               + " ".join(f"{w:.1f}:{e:.3f}" for w, e in errors[name].items()), flush=True)
@@ -121,10 +116,10 @@ def main() -> None:
     print(f"winner encoder_weight {winner}; on a grid edge: {edge}; shipped {SensorSuite().encoder_weight}")
     fused = Simulator(SimConfig(sensors=dataclasses.replace(SensorSuite(), encoder_weight=winner)))
     for name in args.controllers:
-        nest, _ = closed_loop(fused, stabiliser(name, fused), sea, args.seconds, record=False)
+        nest = mean_nest_tilt(fused, name, stabiliser(name, fused), seas, args.seconds)
         record["per_controller"][name] = {"blend_error_deg": errors[name], "nest_tilt_deg_weight0": nest_at_zero[name],
-                                          "nest_tilt_deg_winner": float(nest.mean())}
-        print(f"{name:12s} mean Nest tilt (deg): weight 0 {nest_at_zero[name]:.3f}, weight {winner} {nest.mean():.3f}", flush=True)
+                                          "nest_tilt_deg_winner": nest}
+        print(f"{name:12s} mean Nest tilt (deg): weight 0 {nest_at_zero[name]:.3f}, weight {winner} {nest:.3f}", flush=True)
     record.update(pooled_error_deg=pooled, winner=winner, edge=edge, wall_s=time.perf_counter() - start)
     print(f"({record['wall_s']:.0f} s)")
     if args.json:

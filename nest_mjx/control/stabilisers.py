@@ -70,6 +70,28 @@ def observe(sim: Simulator, state: SimState) -> StabiliserObs:
 Stabiliser = Callable[[Any, StabiliserObs, Any], tuple[Command, Any]]
 
 
+def closed_loop(
+    sim: Simulator, stabiliser: tuple[Stabiliser, Any, Any], state: SimState, steps: int, record: Callable[[SimState], Any]
+) -> Any:
+    """`steps` control steps of the batched `state` under `stabiliser` = (fn, params, one env's memory);
+    `record(state)` after every step, stacked on a leading step axis. Traceable (jit it).
+
+    The loop for looking inside a closed-loop run (estimates, per-step tilts, as the benches
+    do); `nest_mjx.evaluation.trials.rollout_metrics` is the one that scores trials.
+    """
+    fn, params, memory = stabiliser
+    memory = jax.tree.map(lambda x: jnp.broadcast_to(x, state.time.shape + jnp.shape(x)), memory)
+    act = jax.vmap(fn, in_axes=(None, 0, 0))
+
+    def body(carry: tuple[SimState, Any], _: None) -> tuple[tuple[SimState, Any], Any]:
+        state, memory = carry
+        command, memory = act(params, observe(sim, state), memory)
+        state = sim.step(state, command)
+        return (state, memory), record(state)
+
+    return jax.lax.scan(body, (state, memory), None, length=steps)[1]
+
+
 #: The file the tuner writes and the defaults come from (package data of nest_mjx.control).
 TUNED_GAINS_FILE = "tuned_gains.json"
 
@@ -228,6 +250,7 @@ __all__ = [
     "Stabiliser",
     "StabiliserObs",
     "baseline",
+    "closed_loop",
     "levelling_setpoint",
     "locked",
     "make_feedforward",
