@@ -36,7 +36,7 @@ for stage in $stages; do
         sweepsmall) step 170 fft_sweep_small python3 bench/fft_fused_bench.py --sweep small --batches 4096 16384 --json "$out/fft_sweep.json" ;;
         coldstart) step 100 cold_start python3 bench/cold_start.py --seas 96 --controllers pid feedforward --json "$out/cold_start.json" ;;
         tune)
-            step 200 tune_baselines python3 bench/tune_baselines.py --grid full --write
+            step 300 tune_baselines python3 bench/tune_baselines.py --grid full --write
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)

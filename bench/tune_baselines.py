@@ -15,7 +15,7 @@ command above CHATTER_MAX (0.3; the shipped SAC policy's worst tuning sea is 0.2
 PID's 0.21, a derivative gain past the rate loop's stability limit 0.9-1.3).
 
 `--grid full` runs every point of FULL_GRIDS on all 24 seas, gains riding along as
-per-env params (one vmapped rollout per controller, grid points x seas envs: 16,056 envs of
+per-env params (one vmapped rollout per controller, grid points x seas envs: 18,000 envs of
 80 s in all); it writes every point's score to bench/results/tune-baselines/full.{md,json}
 (`--out` elsewhere) and, with `--write`, the winners to `nest_mjx/control/tuned_gains.json`
 ("provisional": false), where the baselines' defaults come from. The grid must bracket the
@@ -72,17 +72,19 @@ SCORED_S = 40.0
 #: Chosen from CPU sweeps on the CPU seas: pid's kp stops helping at 90-128 and is unstable or
 #: chatters from 180 (256 without damping); kd keeps helping until it chatters (12.8); feedforward's
 #: feedback peaks near 16 and its track near 0.2; pid_ff's ff and both ki are flat (within
-#: 0.7-1.3 and 0-4), so those axes reach well past the flat part.
+#: 0.7-1.3 and 0-4), so those axes reach well past the flat part. The first full run (H200,
+#: session 7) put pid's ki and feedforward's feedback on their top values (16, 64): those axes
+#: now go one step further (64, 128).
 FULL_GRIDS: dict[str, dict[str, list[float]]] = {
     "pid": {
         "kp": [16.0, 22.0, 32.0, 45.0, 64.0, 90.0, 128.0, 180.0],
-        "ki": [0.0, 1.0, 4.0, 16.0],
+        "ki": [0.0, 1.0, 4.0, 16.0, 64.0],
         "kd": [0.0, 0.4, 0.8, 1.6, 3.2, 6.4, 12.8],
     },
     "feedforward": {
         "lead": [0.0, 0.03, 0.065, 0.1, 0.14],
         "track": [0.0, 0.1, 0.2, 0.4, 0.8],
-        "feedback": [4.0, 8.0, 16.0, 32.0, 64.0],
+        "feedback": [4.0, 8.0, 16.0, 32.0, 64.0, 128.0],
     },
     "pid_ff": {
         "kp": [16.0, 32.0, 64.0, 128.0],
