@@ -27,7 +27,10 @@ since the start), `task_version`, `nonfinite` (sticky: the physics went non-fini
 this episode; it ends the episode, the observation is zeroed, and it is never scored).
 
 Reward (training only), per decision: the progress toward the standing point over the
-pad (decrease of `distance`, m), plus 10 when the episode ends landed, -10 when it
+pad, as the decrease of `approach_potential` (the horizontal offset weighted
+`HORIZONTAL_WEIGHT` times the height above it: a metre closer over the pad is worth more
+than a metre lower, so that dropping straight down, which the plain 3-D distance rewards
+most at every start of the task's box, is not what pays), plus 10 when the episode ends landed, -10 when it
 ends crashed (water, hull, touchdown), -5 when lost or timed out; 0 on a non-finite
 step. done: the outcome is decided, or the physics went non-finite.
 
@@ -70,6 +73,7 @@ from waves.sea_state import BANDS
 DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # seas from any direction, as `nest_stabiliser` draws them
 PARKED = (0.0, 0.0, 500.0)  # m: where the UAV waits out the warm-up, held at rest (out of every sensor's way)
 LANDED_BONUS, CRASH_PENALTY, LOST_PENALTY = 10.0, -10.0, -5.0
+HORIZONTAL_WEIGHT = 3.0  # the approach potential's weight on the horizontal offset (module docstring; chosen, not tuned)
 _CRASHED = (LandingOutcome.CRASHED_WATER, LandingOutcome.CRASHED_HULL, LandingOutcome.CRASHED_TOUCHDOWN)
 
 
@@ -252,9 +256,16 @@ class NestLandingEnv(Env):
         outcome = after["outcome"]
         crashed = jnp.isin(outcome, jnp.asarray([int(c) for c in _CRASHED]))
         ending = jnp.where(outcome == LandingOutcome.LANDED, LANDED_BONUS, jnp.where(crashed, CRASH_PENALTY, LOST_PENALTY))
-        return before["truth"]["distance"] - after["truth"]["distance"] + jnp.where(ended, ending, 0.0)
+        progress = approach_potential(before["truth"]) - approach_potential(after["truth"])
+        return progress + jnp.where(ended, ending, 0.0)
+
+
+def approach_potential(truth: dict[str, jax.Array]) -> jax.Array:
+    """`HORIZONTAL_WEIGHT` x the horizontal offset to the pad plus the height above the standing point, m."""
+    offset = truth["pad_offset"]
+    return HORIZONTAL_WEIGHT * jnp.linalg.norm(offset[:2]) + jnp.abs(-offset[2] - STAND_HEIGHT)
 
 
 register_environment("nest_landing", NestLandingEnv)
 
-__all__ = ["LandingState", "NestLandingEnv"]
+__all__ = ["HORIZONTAL_WEIGHT", "LandingState", "NestLandingEnv", "approach_potential"]

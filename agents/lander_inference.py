@@ -1,0 +1,247 @@
+"""The learned lander's policy file (.npz): its format, validation, and its forward pass for numpy or jax.numpy.
+
+This module imports numpy and the standard library only, so a UAV can run the lander
+without JAX. The forward pass (`lander_logits`) is written once over an array module
+`xp`: numpy here (`LanderPolicy`), jax.numpy in training and evaluation
+(`agents.fusion`), so the deployed lander is the trained one by construction.
+
+The network: each modality's image cut into patches (`patches`), each patch embedded
+linearly plus a position and a modality embedding; one token for the UAV's own
+navigation state (normalised); pre-LayerNorm Transformer layers in which a dropped
+modality's tokens are masked out of attention as keys and out of the pooled latent (so
+whatever its pixels hold changes nothing); the masked mean of the tokens, LayerNorm'd,
+is the latent; a two-layer head gives one logit per discrete action
+(`nest_mjx.control.landers.ACTIONS`), the deployed action being the largest.
+
+Keys (kind "lander", LANDER_FORMAT_VERSION 1): the scalars of `LanderSpec`
+(`patch_rgb`, `patch_thermal`, `patch_lidar` (2,) int, `heads`, `lidar_scale`,
+`nav_clip`), `nav_mean` / `nav_std` (13,), and the weights named in `_weight_shapes`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any, NoReturn
+
+import numpy as np
+
+LANDER_FORMAT_VERSION = 1
+MODALITIES = ("rgb", "thermal", "lidar")  # token groups in this order, then the navigation token
+MASKED_LOGIT = -1e9  # an attention logit toward a dropped modality's token
+LAYER_NORM_EPS = 1e-5
+
+
+@dataclasses.dataclass(frozen=True)
+class LanderSpec:
+    """The fixed (non-learned) numbers of the lander network, and the observation it reads."""
+
+    rgb_shape: tuple[int, int, int] = (64, 64, 3)
+    thermal_shape: tuple[int, int] = (32, 32)
+    lidar_shape: tuple[int, int] = (16, 64)
+    nav_dim: int = 13
+    patch_rgb: tuple[int, int] = (8, 8)
+    patch_thermal: tuple[int, int] = (8, 8)
+    patch_lidar: tuple[int, int] = (4, 8)
+    heads: int = 2
+    lidar_scale: float = 0.05  # 1/m: ranges to O(1) (0 stays "no return")
+    nav_clip: float = 5.0  # normalised navigation state clipped to +-this
+
+    def patch(self, modality: str) -> tuple[int, int]:
+        return getattr(self, f"patch_{modality}")
+
+    def tokens(self, modality: str) -> tuple[int, int]:
+        """(token count, values per patch) of a modality; ValueError if its images do not divide into patches."""
+        shape = getattr(self, f"{modality}_shape")
+        (height, width), channels = shape[:2], (shape[2] if len(shape) == 3 else 1)
+        ph, pw = self.patch(modality)
+        if height % ph or width % pw:
+            raise ValueError(f"{modality} images {shape[:2]} do not divide into {ph}x{pw} patches")
+        return (height // ph) * (width // pw), ph * pw * channels
+
+
+def patches(image: Any, patch: tuple[int, int], xp: Any) -> Any:
+    """(..., H, W, C) -> (..., H/ph * W/pw, ph * pw * C): non-overlapping patches, row-major."""
+    *lead, height, width, channels = image.shape
+    ph, pw = patch
+    x = image.reshape(*lead, height // ph, ph, width // pw, pw, channels)
+    x = xp.swapaxes(x, -4, -3)
+    return x.reshape(*lead, (height // ph) * (width // pw), ph * pw * channels)
+
+
+def _layer_norm(x: Any, gain: Any, bias: Any, xp: Any) -> Any:
+    mean = x.mean(axis=-1, keepdims=True)
+    var = ((x - mean) ** 2).mean(axis=-1, keepdims=True)
+    return (x - mean) / xp.sqrt(var + LAYER_NORM_EPS) * gain + bias
+
+
+def _silu(x: Any, xp: Any) -> Any:
+    return x * (0.5 + 0.5 * xp.tanh(0.5 * x))  # = x sigmoid(x), without exp overflow
+
+
+def _softmax(x: Any, xp: Any) -> Any:
+    e = xp.exp(x - x.max(axis=-1, keepdims=True))
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec, xp: Any) -> tuple[Any, Any]:
+    """(tokens (..., T, D), key mask (..., T) bool): every modality's patch tokens, then the navigation token."""
+    tokens, masks = [], []
+    for i, name in enumerate(MODALITIES):
+        image = obs[name] if name == "rgb" else obs[name][..., None]
+        if name == "lidar":
+            image = image * spec.lidar_scale
+        x = patches(image, spec.patch(name), xp) @ p[f"embed_{name}_w"] + p[f"embed_{name}_b"]
+        tokens.append(x + p[f"pos_{name}"] + p["modality"][i])
+        on = obs["mask"][..., i : i + 1] > 0.5
+        masks.append(xp.broadcast_to(on, x.shape[:-1]))
+    nav = xp.clip((obs["nav"] - p["nav_mean"]) / p["nav_std"], -spec.nav_clip, spec.nav_clip)
+    tokens.append((nav @ p["embed_nav_w"] + p["embed_nav_b"] + p["modality"][len(MODALITIES)])[..., None, :])
+    masks.append(xp.ones(nav.shape[:-1] + (1,), bool))
+    return xp.concatenate(tokens, axis=-2), xp.concatenate(masks, axis=-1)
+
+
+def _attention(p: Mapping[str, Any], i: int, x: Any, key_mask: Any, heads: int, xp: Any) -> Any:
+    """Multi-head self-attention of layer i over the tokens whose key_mask is set."""
+    *lead, count, width = x.shape
+    qkv = (x @ p[f"l{i}_wqkv"] + p[f"l{i}_bqkv"]).reshape(*lead, count, 3, heads, width // heads)
+    q, k, v = qkv[..., 0, :, :], qkv[..., 1, :, :], qkv[..., 2, :, :]
+    logits = xp.einsum("...qhd,...khd->...hqk", q, k) / math.sqrt(width // heads)
+    weights = _softmax(xp.where(key_mask[..., None, None, :], logits, MASKED_LOGIT), xp)
+    out = xp.einsum("...hqk,...khd->...qhd", weights, v).reshape(*lead, count, width)
+    return out @ p[f"l{i}_wo"] + p[f"l{i}_bo"]
+
+
+def layer_count(p: Mapping[str, Any]) -> int:
+    """How many Transformer layers the weights hold."""
+    return sum(1 for key in p if key.endswith("_wqkv"))
+
+
+def lander_latent(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec, xp: Any) -> Any:
+    """The fused latent (..., D): pre-LN Transformer layers, then the masked mean of the tokens, LayerNorm'd."""
+    x, key_mask = lander_tokens(p, obs, spec, xp)
+    for i in range(layer_count(p)):
+        x = x + _attention(p, i, _layer_norm(x, p[f"l{i}_ln1_g"], p[f"l{i}_ln1_b"], xp), key_mask, spec.heads, xp)
+        h = _layer_norm(x, p[f"l{i}_ln2_g"], p[f"l{i}_ln2_b"], xp)
+        x = x + _silu(h @ p[f"l{i}_w1"] + p[f"l{i}_b1"], xp) @ p[f"l{i}_w2"] + p[f"l{i}_b2"]
+    weight = key_mask.astype(x.dtype)[..., None]
+    pooled = (x * weight).sum(axis=-2) / weight.sum(axis=-2)
+    return _layer_norm(pooled, p["final_ln_g"], p["final_ln_b"], xp)
+
+
+def policy_head(p: Mapping[str, Any], latent: Any, xp: Any) -> Any:
+    """One logit per discrete action (..., A)."""
+    return _silu(latent @ p["policy_w1"] + p["policy_b1"], xp) @ p["policy_w2"] + p["policy_b2"]
+
+
+def lander_logits(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec, xp: Any) -> Any:
+    """The lander's action logits (..., A) for an observation dict of `nest_landing` (batched or not)."""
+    return policy_head(p, lander_latent(p, obs, spec, xp), xp)
+
+
+def weight_shapes(spec: LanderSpec, width: int, mlp: int, layers: int, actions: int) -> dict[str, tuple[int, ...]]:
+    """Every weight's shape for a network of these sizes (the format's definition of the weights)."""
+    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1, width)}
+    for name in MODALITIES:
+        count, dim = spec.tokens(name)
+        shapes |= {f"embed_{name}_w": (dim, width), f"embed_{name}_b": (width,), f"pos_{name}": (count, width)}
+    shapes |= {"embed_nav_w": (spec.nav_dim, width), "embed_nav_b": (width,)}
+    for i in range(layers):
+        shapes |= {f"l{i}_ln1_g": (width,), f"l{i}_ln1_b": (width,), f"l{i}_wqkv": (width, 3 * width),
+                   f"l{i}_bqkv": (3 * width,), f"l{i}_wo": (width, width), f"l{i}_bo": (width,),
+                   f"l{i}_ln2_g": (width,), f"l{i}_ln2_b": (width,), f"l{i}_w1": (width, mlp), f"l{i}_b1": (mlp,),
+                   f"l{i}_w2": (mlp, width), f"l{i}_b2": (width,)}
+    shapes |= {"final_ln_g": (width,), "final_ln_b": (width,), "policy_w1": (width, width), "policy_b1": (width,),
+               "policy_w2": (width, actions), "policy_b2": (actions,)}
+    return shapes
+
+
+class LanderPolicy:
+    """The exported lander: `logits(obs)` and `act(obs)` (the largest logit's action id) with numpy alone."""
+
+    def __init__(self, arrays: Mapping[str, np.ndarray], source: str = "lander") -> None:
+        """From the format's arrays; ValueError, prefixed by source, if they do not fit it."""
+        self.spec, self.params = _validated(arrays, source)
+        self.action_count = int(self.params["policy_b2"].shape[0])
+
+    @classmethod
+    def from_parts(cls, spec: LanderSpec, weights: Mapping[str, np.ndarray]) -> "LanderPolicy":
+        """From the spec and the weights (the exported `nav_mean` and `nav_std` among them)."""
+        return cls(_header(spec) | {k: np.asarray(v) for k, v in weights.items()}, "exported lander")
+
+    @classmethod
+    def load(cls, path: str) -> "LanderPolicy":
+        """Read and validate a lander file: one-line ValueError naming the file and the problem."""
+        from agents.inference import read_npz
+
+        return cls(read_npz(path, "lander"), str(path))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The file's arrays (header, spec and weights)."""
+        return _header(self.spec) | self.params
+
+    def save(self, path: str) -> None:
+        """Write the lander file (numpy .npz, no pickled objects)."""
+        np.savez(path, **self.arrays())
+
+    def logits(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Action logits (..., A) for one observation dict or a batch of them (float32)."""
+        obs = {k: np.asarray(v, np.float32) for k, v in obs.items()}
+        return lander_logits(self.params, obs, self.spec, np)
+
+    def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The action id(s): the largest logit."""
+        return np.argmax(self.logits(obs), axis=-1)
+
+
+def _header(spec: LanderSpec) -> dict[str, np.ndarray]:
+    """The file's kind, format version and spec."""
+    header = {"format_version": np.asarray(LANDER_FORMAT_VERSION, np.int64), "kind": np.asarray("lander")}
+    return header | {k: np.asarray(v) for k, v in dataclasses.asdict(spec).items()}
+
+
+def _validated(arrays: Mapping[str, np.ndarray], where: str) -> tuple[LanderSpec, dict[str, np.ndarray]]:
+    """(spec, float32 weights) checked against the format; ValueError otherwise."""
+
+    def fail(msg: str) -> NoReturn:
+        raise ValueError(f"{where}: {msg}")
+
+    kind = np.asarray(arrays.get("kind", ""))
+    if kind.shape != () or str(kind) != "lander":
+        fail(f"kind is {kind!r}; a lander file says 'lander'")
+    version = np.asarray(arrays.get("format_version", -1))
+    if version.shape != () or version.dtype.kind not in "iu" or int(version) != LANDER_FORMAT_VERSION:
+        fail(f"format_version is {version!r}; this reader understands {LANDER_FORMAT_VERSION}")
+    try:
+        spec = LanderSpec(**{f.name: _spec_value(arrays[f.name], f.type) for f in dataclasses.fields(LanderSpec)})
+        width, actions = arrays["final_ln_g"].shape[0], arrays["policy_b2"].shape[0]
+        mlp, layers = arrays["l0_b1"].shape[0], layer_count(arrays)
+        shapes = weight_shapes(spec, width, mlp, layers, actions)
+    except (KeyError, TypeError, ValueError, IndexError) as e:
+        fail(f"not a consistent lander ({type(e).__name__}: {e})")
+    shapes |= {"nav_mean": (spec.nav_dim,), "nav_std": (spec.nav_dim,)}
+    if spec.heads < 1 or width % spec.heads:
+        fail(f"{spec.heads} heads do not divide the width {width}")
+    names = {f.name for f in dataclasses.fields(LanderSpec)} | {"kind", "format_version"}
+    extra = sorted(arrays.keys() - shapes.keys() - names)
+    if extra:
+        fail(f"unexpected key(s) {extra}")
+    params = {}
+    for key, shape in shapes.items():
+        value = np.asarray(arrays[key]) if key in arrays else fail(f"missing key '{key}'")
+        if value.dtype.kind not in "fiu" or value.shape != shape:
+            fail(f"'{key}' is {value.dtype}{list(value.shape)}; expected a real {list(shape)}")
+        if not np.all(np.isfinite(value)):
+            fail(f"'{key}' has non-finite values")
+        params[key] = value.astype(np.float32)
+    if np.any(params["nav_std"] <= 0.0):
+        fail("'nav_std' must be > 0")
+    return spec, params
+
+
+def _spec_value(value: np.ndarray, kind: str) -> Any:
+    """A `LanderSpec` field from its stored array (`kind`: the field's annotation)."""
+    if kind.startswith("tuple"):
+        return tuple(int(v) for v in np.asarray(value).reshape(-1))
+    return int(value) if kind == "int" else float(value)
