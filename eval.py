@@ -1,25 +1,41 @@
-"""Evaluate a Nest stabiliser on the paper's 15 trials or on N random trials per sea state.
+"""Evaluate the whole mission (Nest stabiliser, UAV landing) or the stabiliser alone: the paper's 15 trials or N per sea state.
 
     python eval.py --controller locked|pid|feedforward|pid_ff|sac --trials paper|N [--json FILE] [--weights PATH]
+                   [--lander scripted|classical|PATH] [--degrade none|visual|thermal|lidar] [--mission on|off]
                    [--seed S] [--warmup S] [--duration S] [--directions LO HI] [--sensors as-built|no-offset|ideal]
                    [--rerun FILE.rrd] [--rerun-spawn] [--trial K] [--quiet]
 
+The mission (`--mission on`, the default; `nest_mjx.evaluation.mission`): every trial's sea
+and stabiliser warm up (`--warmup` s from sensor power-on, unscored), then the UAV launches
+near the pad and lands on landing task v1 (`nest_mjx.uav.task.LandingTask`, the env
+`nest_landing`) with `--lander`: `scripted` (the reference on ground truth, which no
+deployed lander has; the tables say so), `classical` (the sensor-based one: the thermal
+marker and the LiDAR), or PATH, a learned lander's .npz (`agents.inference.load_lander`);
+the default is weights/lander.npz where it exists, else classical. The tilt columns then
+cover the mission (launch to 2 s after touchdown), and the table fills the center
+distance and time columns, the share landed with its 95 % Wilson interval and each
+outcome's count (`nest_mjx.uav.outcome.LandingOutcome`). `--degrade` forces one modality
+out of every trial (visual = the RGB camera). `--mission off` scores the stabiliser alone
+over `--duration` s (default 60) after the warm-up, with the UAV columns `—`.
+
 `--trials paper` runs the paper's conditions (trial i gets seed S + i, the same for every
-controller) and prints its Table 1 with the paper's values beside ours, then per-sea-state
-means. `--trials N` runs N trials per sea state (directions uniform over the full circle,
-or in `--directions LO HI` deg) in one parallel call and prints per-sea-state means with
-95 % confidence intervals, then the same per sea state and quadrant (direction = where the
-waves travel, counter-clockwise from the bow; `nest_mjx.evaluation.report.QUADRANTS`).
+controller and lander) and prints its Table 1 with the paper's values beside ours, then
+per-sea-state means. `--trials N` runs N trials per sea state (directions uniform over the
+full circle, or in `--directions LO HI` deg) in one parallel call and prints per-sea-state
+means with 95 % confidence intervals, then the same per sea state and quadrant (direction =
+where the waves travel, counter-clockwise from the bow; `nest_mjx.evaluation.report.QUADRANTS`).
 `--sensors` picks the simulator's sensor suite (`nest_mjx.sensors.suite.SENSOR_SUITES`,
 default as-built). `--json FILE` writes every trial, the summary and what produced them: the
 controller, the weights' path and SHA-256 (sac), sensor suite, trials, directions, seed, warm-up,
 duration, and the git commit (null outside a git work tree) and whether tracked files differed
-from it. `--rerun FILE.rrd` records trial K (`--trial K`, default the first of the set; the
-numbers the tables print) for rerun, from the same run that scored it, and `--rerun-spawn`
-opens a rerun viewer on it (`nest_mjx.visualisation.recording`; rerun is imported only then).
-A tqdm bar on stderr counts the finished trials with an ETA where stderr is a terminal
-(`--quiet`: never); stdout carries the tables only. Bad input exits with status 2 and one `eval.py: ...` line on stderr,
-before anything slow is imported.
+from it; a mission adds per trial its outcome, task version, lander and degradation, and
+per run the lander, its weights and SHA-256, the degradation and every number of the task.
+`--rerun FILE.rrd` (with `--mission off`) records trial K (`--trial K`, default the first of
+the set; the numbers the tables print) for rerun, from the same run that scored it, and
+`--rerun-spawn` opens a rerun viewer on it (`nest_mjx.visualisation.recording`; rerun is
+imported only then). A tqdm bar on stderr counts the finished trials with an ETA where
+stderr is a terminal (`--quiet`: never); stdout carries the tables only. Bad input exits
+with status 2 and one `eval.py: ...` line on stderr, before anything slow is imported.
 """
 
 from __future__ import annotations
@@ -40,8 +56,16 @@ from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_flo
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
+REFERENCE_LANDERS = ("scripted", "classical")  # `nest_mjx.evaluation.mission.reference_lander`
+DEGRADES = ("none", "visual", "thermal", "lidar")  # checked again against nest_mjx.evaluation.mission.DEGRADE_MODALITY
+#: How the header names each lander (the scripted one is a reference: no deployed lander has the truth it flies on).
+LANDER_NOTES = {
+    "scripted": "REFERENCE: flies on the simulator's ground truth, which no deployed lander has",
+    "classical": "sensor-based reference: thermal marker + LiDAR",
+}
 ROOT = os.path.dirname(os.path.abspath(__file__))
 DEFAULT_WEIGHTS = os.path.join(ROOT, "weights", "stabiliser.npz")
+DEFAULT_LANDER = os.path.join(ROOT, "weights", "lander.npz")  # the default lander where it exists, else classical
 MAX_PER_SEA_STATE = 1_000_000  # a typo'd N should fail here, not exhaust memory building the plan
 
 
@@ -97,8 +121,15 @@ def _parser() -> OneLineParser:
     parser.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=report.WARMUP_S, metavar="S",
                         help=f"unscored time from sensor power-on per trial, s (default {report.WARMUP_S:g})")
-    parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), default=60.0, metavar="S",
-                        help="scored time per trial, s (default 60)")
+    parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), metavar="S",
+                        help="--mission off: scored time per trial, s (default 60)")
+    parser.add_argument("--mission", choices=("on", "off"), default="on",
+                        help="on (default): the stabiliser and the UAV's landing; off: the stabiliser alone")
+    parser.add_argument("--lander", metavar="scripted|classical|PATH",
+                        help="the mission's lander: a reference or a learned lander's .npz "
+                             "(default: weights/lander.npz where it exists, else classical)")
+    parser.add_argument("--degrade", choices=DEGRADES,
+                        help="the mission: force one modality out of every trial (default none; visual = RGB)")
     parser.add_argument("--directions", type=finite_float, nargs=2, metavar=("LO", "HI"),
                         help="--trials N: draw wave directions uniformly in [LO, HI) deg, HI - LO <= 360 "
                              "(default 0 360: the full circle)")
@@ -170,7 +201,7 @@ def policy_stabiliser(policy):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse, validate, run every trial in one `run_trials` call, print the report; exit status."""
+    """Parse, validate, run every trial in one `run_missions` (or `run_trials`) call, print the report; exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
     count = len(paper_trials()) if args.trials == "paper" else args.trials * len(SEA_STATES)
@@ -181,11 +212,17 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--directions applies to --trials N; the paper's 15 trials keep their own directions")
     if not directions[0] < directions[1] <= directions[0] + 360.0:
         parser.error(f"--directions {directions[0]:g} {directions[1]:g}: expected LO < HI <= LO + 360")
+    mission = args.mission == "on"
+    _check_mode(parser, args, mission)
+    duration = None if mission else (60.0 if args.duration is None else args.duration)
+    degrade = args.degrade or "none"
     plan = (report.paper_plan(args.seed) if args.trials == "paper"
             else report.random_plan(args.trials, args.seed, directions))
     recorded = _recorded_trial(parser, args, plan.trial)
     policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
     weights_sha256 = sha256_of(args.weights) if policy is not None else None
+    lander_name, lander_path, loaded_lander = _lander(parser, args.lander) if mission else (None, None, None)
+    lander_sha256 = sha256_of(lander_path) if lander_path is not None else None
     commit, dirty = git_commit() if args.json else (None, None)  # the code as it is when the run starts
 
     start = time.perf_counter()
@@ -198,27 +235,41 @@ def main(argv: list[str] | None = None) -> int:
     if args.sensors not in SENSOR_SUITES:
         parser.error(f"--sensors {args.sensors!r} is not in nest_mjx.sensors.suite.SENSOR_SUITES {tuple(SENSOR_SUITES)}")
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
-    record = {} if recorded is None else {"trajectory_of": recorded}
-    sim = simulator(args.sensors)
     # Finished trials with an ETA on stderr (off with --quiet or where stderr is no terminal).
-    with tqdm(total=len(plan), unit="trial", desc=args.controller, file=sys.stderr,
-              disable=True if args.quiet else None, dynamic_ncols=True) as bar:
+    with tqdm(total=len(plan), unit="trial", desc=args.controller if lander_name is None else f"{args.controller}, {lander_name}",
+              file=sys.stderr, disable=True if args.quiet else None, dynamic_ncols=True) as bar:
         shown = {} if bar.disable else {"progress": bar.update}
-        results = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
-                                    warmup_s=args.warmup, scored_s=args.duration, sim=sim, **learned, **record, **shown)
+        if mission:
+            results, landing, task = _fly(parser, args, plan, learned.get("stabiliser", args.controller), degrade,
+                                          lander_name, loaded_lander, shown)
+        else:
+            sim = simulator(args.sensors)
+            record = {} if recorded is None else {"trajectory_of": recorded}
+            results, landing = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
+                                                 warmup_s=args.warmup, scored_s=duration, sim=sim, **learned, **record,
+                                                 **shown), None
     wall_s = time.perf_counter() - start
 
     metrics, nonfinite = report.trial_metrics(results)
-    records = report.trial_records(plan, metrics, args.controller, args.duration, args.sensors)
-    summary = report.sea_state_summary(plan, metrics, nonfinite)
+    records = report.trial_records(plan, metrics, args.controller, duration, args.sensors, landing)
+    summary = report.sea_state_summary(plan, metrics, nonfinite, landing)
     spec = ("the paper's 15 conditions" if args.trials == "paper"
             else f"{args.trials} random per sea state, directions {directions[0]:g}..{directions[1]:g} deg")
-    print(f"controller {args.controller}, sensors {args.sensors}: {len(plan)} trials ({spec}), "
-          f"seeds {plan.seeds[0]}..{plan.seeds[-1]}, warmup {args.warmup:g} s, scored {args.duration:g} s; "
-          "cells are ours (paper)\n")
+    if mission:
+        note = LANDER_NOTES.get(lander_name, lander_path)
+        default = "; the default: weights/lander.npz is absent" if args.lander is None and lander_path is None else ""
+        print(f"controller {args.controller}, lander {lander_name} ({note}{default}), degrade {degrade}, "
+              f"sensors {args.sensors}: {len(plan)} trials ({spec}), seeds {plan.seeds[0]}..{plan.seeds[-1]}, "
+              f"warmup {args.warmup:g} s, then the mission on landing task v{task.version}; cells are ours (paper)\n")
+    else:
+        print(f"controller {args.controller}, sensors {args.sensors}: {len(plan)} trials ({spec}), "
+              f"seeds {plan.seeds[0]}..{plan.seeds[-1]}, warmup {args.warmup:g} s, scored {duration:g} s; "
+              "cells are ours (paper)\n")
     if args.trials == "paper":
         print(report.format_trial_table(records, paper_trials()) + "\n")
     print(report.format_summary_table(summary, report.paper_sea_state_means()))
+    if mission:
+        print("\noutcomes of the finite trials per sea state:\n\n" + report.format_outcome_table(summary))
     if args.trials != "paper":
         print("\nby quadrant (direction the waves travel toward, counter-clockwise from the bow; beam stbd = "
               "waves from starboard), mean ± 95 % CI:\n\n" + report.format_quadrant_table(summary))
@@ -231,13 +282,94 @@ def main(argv: list[str] | None = None) -> int:
                    "weights_sha256": weights_sha256,
                    "sensors": args.sensors,
                    "trials": args.trials, "directions_deg": None if args.trials == "paper" else list(directions),
-                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": args.duration,
+                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": duration,
                    "commit": commit, "commit_dirty": dirty}
+            if mission:
+                run |= {"mission": "on", "lander": lander_name, "lander_weights": lander_path,
+                        "lander_weights_sha256": lander_sha256,
+                        "degrade": degrade, "task": task.record()}
             f.write(report.to_json(records, summary, run) + "\n")
         print(f"wrote {args.json}")
     if recorded is not None:
         return _record(args, sim, results["trajectory"], records[recorded] | {"seed": int(plan.seeds[recorded])})
     return 0
+
+
+def _check_mode(parser: OneLineParser, args: argparse.Namespace, mission: bool) -> None:
+    """One-line errors for flags of the other mode (the mission's lander and degradation; the stabiliser-only
+    window's duration and recording)."""
+    if not mission and (args.lander is not None or args.degrade is not None):
+        parser.error("--lander and --degrade fly the mission: drop --mission off")
+    if mission and args.duration is not None:
+        parser.error("--duration is the stabiliser-only window (add --mission off); the mission is scored from the "
+                     "UAV's launch to its outcome")
+    if mission and (args.rerun or args.rerun_spawn):
+        parser.error("--rerun and --rerun-spawn record the stabiliser-only window: add --mission off")
+
+
+def _lander(parser: OneLineParser, spec: str | None):
+    """(name, weights path or None, learned lander or None) of `--lander` (None: weights/lander.npz where it
+    exists, else classical), or a one-line error; a learned lander is loaded here, before jax is imported."""
+    if spec is None:
+        spec = DEFAULT_LANDER if os.path.isfile(DEFAULT_LANDER) else "classical"
+    if spec in REFERENCE_LANDERS:
+        return spec, None, None
+    if not os.path.isfile(spec):
+        parser.error(f"--lander {spec!r}: expected {' or '.join(REFERENCE_LANDERS)} or a learned lander's .npz file")
+    import agents.inference as inference
+
+    load = getattr(inference, "load_lander", None)
+    if load is None:
+        parser.error(f"--lander {spec!r}: learned lander not available yet (agents.inference has no load_lander)")
+    try:
+        lander = load(spec)
+    except ImportError as err:
+        parser.error(f"--lander {spec!r}: learned lander not available yet ({_first_line(err)})")
+    except (OSError, ValueError) as err:
+        parser.error(f"cannot use --lander {spec!r}: {_first_line(err)}")
+    return "learned", spec, lander
+
+
+def _first_line(err: BaseException) -> str:
+    return (str(err).splitlines() or [type(err).__name__])[0]
+
+
+def learned_lander(lander):
+    """A loaded learned lander as the mission's lander (`nest_mjx.evaluation.mission.Lander`): the object itself where
+    it has `init(n)` and `act(obs, memory)`, else its greedy JAX actor (`agents.jax_policy.lander_actor`), memoryless.
+    The only place the lander's agents code meets nest_mjx; AttributeError or ImportError where it is neither."""
+    if all(callable(getattr(lander, name, None)) for name in ("init", "act")):
+        return lander
+    from agents.jax_policy import lander_actor
+    from nest_mjx.evaluation.mission import MemorylessLander
+
+    return MemorylessLander(lander_actor(lander))
+
+
+def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan, stabiliser, degrade: str,
+         lander_name: str, learned, shown: dict):
+    """Every trial's mission in one `run_missions` call: (its results, the `report.Landing`, the task)."""
+    from nest_mjx.evaluation import mission
+
+    if degrade not in mission.DEGRADE_MODALITY:
+        parser.error(f"--degrade {degrade!r} is not in nest_mjx.evaluation.mission.DEGRADE_MODALITY "
+                     f"{tuple(mission.DEGRADE_MODALITY)}")
+    env = mission.mission_env(stabiliser, args.sensors, degrade, args.warmup)
+    if learned is None:
+        lander = mission.reference_lander(lander_name, env)
+    else:
+        try:
+            lander = learned_lander(learned)
+        except (AttributeError, ImportError, KeyError, TypeError) as err:
+            parser.error("--lander: the learned lander is no lander (init(n), act(obs, memory)) nor one "
+                         f"agents.jax_policy.lander_actor runs: {_first_line(err)}")
+    results = mission.run_missions(env, lander, plan.wind_speed, plan.wind_direction_deg, plan.seeds, **shown)
+    landing = report.Landing(
+        outcome=mission.outcome_names(results["outcome"], results["nonfinite"]),
+        center_distance_m=results["center_distance_m"], time_s=results["time_s"], window_s=results["window_s"],
+        lander=lander_name, degrade=degrade, task_version=env.task.version,
+    )
+    return results, landing, env.task
 
 
 def _recorded_trial(parser: OneLineParser, args: argparse.Namespace, numbers: Sequence[int]) -> int | None:

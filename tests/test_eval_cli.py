@@ -30,6 +30,7 @@ TRIAL_KEYS = {
     "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct", "center_distance_m", "time_s", "landed",
 }
 METRICS = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct")
+OFF = ("--mission", "off")  # the stabiliser alone, today's window and output (the mission's own tests: below)
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +103,14 @@ def _bad_inputs(tmp_path: Path) -> list[list[str]]:
         ["--controller", "locked", "--trials", "5", "--directions", "0"],
         ["--controller", "locked", "--directions", "0", "90"],  # the paper's trials keep their directions
         ["--controller", "locked", "--sensors", "perfect"],
+        ["--controller", "locked", "--mission", "maybe"],
+        ["--controller", "locked", "--degrade", "smoke"],
+        ["--controller", "locked", "--lander", str(tmp_path / "missing.npz")],
+        ["--controller", "locked", "--lander", str(tmp_path / "a_file")],  # not a lander file (or none loads yet)
+        ["--controller", "locked", "--mission", "off", "--lander", "scripted"],  # the lander flies the mission
+        ["--controller", "locked", "--mission", "off", "--degrade", "visual"],
+        ["--controller", "locked", "--duration", "30"],  # the mission is scored from launch to outcome
+        ["--controller", "locked", "--rerun", str(tmp_path / "trial.rrd")],  # recordings: the stabiliser alone
     ]
 
 
@@ -127,8 +136,9 @@ def test_unwritable_json_directory_exits_2(tmp_path: Path, eval_cli: types.Modul
 def test_bad_input_is_rejected_before_the_simulator_is_imported(
     eval_cli: types.ModuleType, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.trials", None)  # importing it would raise ImportError
-    monkeypatch.delattr(nest_mjx.evaluation, "trials", raising=False)
+    for name in ("trials", "mission"):
+        monkeypatch.setitem(sys.modules, f"nest_mjx.evaluation.{name}", None)  # importing it would raise ImportError
+        monkeypatch.delattr(nest_mjx.evaluation, name, raising=False)
     for args in _bad_inputs(tmp_path):
         with pytest.raises(SystemExit) as exc:
             eval_cli.main(args)
@@ -146,7 +156,7 @@ def test_controller_missing_from_the_simulator_exits_2(
 
 
 def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -> None:
-    doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--trials", "paper", "--duration", "30", "--warmup", "5")
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "pid", "--trials", "paper", "--duration", "30", "--warmup", "5")
     assert set(doc) == {"run", "trials", "summary"} and len(doc["trials"]) == 15
     run = dict(doc["run"])
     commit, dirty = run.pop("commit"), run.pop("commit_dirty")
@@ -185,7 +195,7 @@ def test_json_records_what_produced_it(eval_cli, fake_trials, tmp_path: Path, mo
     monkeypatch.setattr(fake_trials, "run_trials", lambda *a, stabiliser, **k: run_trials(*a, **k))
     monkeypatch.setattr(eval_cli, "policy_stabiliser", lambda policy: ("act", "params", ()))
     monkeypatch.setattr(eval_cli, "git_commit", lambda: ("0123abc", True))
-    doc = _run_json(eval_cli, tmp_path, "--controller", "sac", "--weights", str(weights), "--trials", "2",
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "sac", "--weights", str(weights), "--trials", "2",
                     "--seed", "9", "--warmup", "3", "--duration", "7", "--sensors", "no-offset")
     assert doc["run"] == {
         "controller": "sac", "weights": str(weights), "weights_sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
@@ -203,7 +213,7 @@ def test_git_commit_is_null_outside_a_work_tree(eval_cli, tmp_path: Path) -> Non
 
 
 def test_tables_say_what_the_spread_is(eval_cli, fake_trials, capsys) -> None:
-    assert eval_cli.main(["--controller", "locked", "--trials", "3"]) == 0
+    assert eval_cli.main([*OFF, "--controller", "locked", "--trials", "3"]) == 0
     out = capsys.readouterr().out
     summary, quadrants = out.split("by quadrant")
     for table in (summary, quadrants):
@@ -213,7 +223,7 @@ def test_tables_say_what_the_spread_is(eval_cli, fake_trials, capsys) -> None:
 
 
 def test_summary_ci_is_student_t(eval_cli, fake_trials, tmp_path: Path) -> None:
-    doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "4")
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "locked", "--trials", "4")
     for name, state in doc["summary"]["sea_states"].items():
         for metric in METRICS:
             x = np.array([r[metric] for r in doc["trials"] if r["wind_speed"] == SEA_STATES[name]])
@@ -234,7 +244,7 @@ def test_t_quantile_and_summarise() -> None:
 
 def test_paper_seeds_are_the_same_for_every_controller(eval_cli, fake_trials, capsys) -> None:
     for controller in ("locked", "pid", "feedforward"):
-        assert eval_cli.main(["--controller", controller, "--trials", "paper", "--seed", "7"]) == 0
+        assert eval_cli.main([*OFF, "--controller", controller, "--trials", "paper", "--seed", "7"]) == 0
     calls = fake_trials.calls
     assert [c["controller"] for c in calls] == ["locked", "pid", "feedforward"]
     for call in calls:
@@ -245,7 +255,7 @@ def test_paper_seeds_are_the_same_for_every_controller(eval_cli, fake_trials, ca
 
 def test_random_trials_run_in_one_call(eval_cli, fake_trials, capsys) -> None:
     for controller in ("locked", "feedforward"):
-        assert eval_cli.main(["--controller", controller, "--trials", "6", "--seed", "3"]) == 0
+        assert eval_cli.main([*OFF, "--controller", controller, "--trials", "6", "--seed", "3"]) == 0
     first, second = fake_trials.calls
     assert first["seeds"].size == 3 * 6 and np.unique(first["seeds"]).size == 18
     np.testing.assert_array_equal(first["wind_speed"], np.repeat([2.0, 4.0, 6.0], 6))
@@ -260,7 +270,7 @@ def test_random_trials_run_in_one_call(eval_cli, fake_trials, capsys) -> None:
 
 def test_nonfinite_trials_are_counted_not_averaged(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
     fake_trials.nonfinite_index = 3  # trial 4: calm, 67.5 deg
-    doc = _run_json(eval_cli, tmp_path, "--controller", "locked")
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "locked")
     assert all(doc["trials"][3][m] is None for m in METRICS)
     calm = doc["summary"]["sea_states"]["calm"]
     assert doc["summary"]["nonfinite_trials"] == 1 and calm["trials"] == 5 and calm["nonfinite_trials"] == 1
@@ -271,7 +281,7 @@ def test_nonfinite_trials_are_counted_not_averaged(eval_cli, fake_trials, tmp_pa
 
 
 def test_paper_table_prints_ours_beside_the_paper(eval_cli, fake_trials, capsys) -> None:
-    assert eval_cli.main(["--controller", "locked"]) == 0
+    assert eval_cli.main([*OFF, "--controller", "locked"]) == 0
     out = capsys.readouterr().out
     assert "(2.364)" in out and "— (0.101)" in out and "— (21.81)" in out  # trial 6 deck; trial 1 UAV columns
     for name in SEA_STATES:
@@ -301,7 +311,7 @@ def test_sea_states_match_the_wave_presets() -> None:
 
 def test_directions_choose_the_band(eval_cli, fake_trials, capsys) -> None:
     for band in (["0", "90"], ["200", "250"], ["-45", "45"]):
-        assert eval_cli.main(["--controller", "locked", "--trials", "50", "--seed", "4", "--directions", *band]) == 0
+        assert eval_cli.main([*OFF, "--controller", "locked", "--trials", "50", "--seed", "4", "--directions", *band]) == 0
     old, mid, wrap = (c["wind_direction_deg"] for c in fake_trials.calls)
     # 0 90: the draws the evaluation made before --directions existed; others are the same draws, scaled.
     np.testing.assert_array_equal(old, np.random.default_rng(4).uniform(0.0, 90.0, size=150))
@@ -332,7 +342,7 @@ def test_quadrant_binning_with_wrap_around() -> None:
 
 def test_quadrant_summary_per_sea_state(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
     fake_trials.nonfinite_index = 7
-    doc = _run_json(eval_cli, tmp_path, "--controller", "feedforward", "--trials", "40", "--seed", "11")
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "feedforward", "--trials", "40", "--seed", "11")
     rows, quadrants = doc["trials"], doc["summary"]["quadrants"]
     assert doc["run"]["directions_deg"] == [0.0, 360.0] and doc["run"]["trials"] == 40
     assert list(quadrants) == list(SEA_STATES)
@@ -361,7 +371,7 @@ def test_quadrant_summary_per_sea_state(eval_cli, fake_trials, tmp_path: Path, c
 
 
 def test_empty_quadrants_are_kept_in_json_left_out_of_the_table(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
-    doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "3", "--directions", "100", "120")
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "locked", "--trials", "3", "--directions", "100", "120")
     rough = doc["summary"]["quadrants"]["rough"]
     assert rough["beam_starboard"]["trials"] == 3 and rough["head"]["trials"] == 0
     assert rough["head"]["mean_nest_tilt_deg"] == {"mean": None, "ci95_half_width": None}
@@ -373,7 +383,7 @@ def test_empty_quadrants_are_kept_in_json_left_out_of_the_table(eval_cli, fake_t
 
 
 def test_sensors_pick_the_named_suite(eval_cli, fake_trials, tmp_path: Path, capsys) -> None:
-    doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--sensors", "ideal")
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "pid", "--sensors", "ideal")
     (call,) = fake_trials.calls
     assert call["sim"] == ("simulator", "ideal")
     assert doc["run"]["sensors"] == "ideal" and all(r["sensors"] == "ideal" for r in doc["trials"])
@@ -397,7 +407,228 @@ class _Terminal(io.StringIO):
 @pytest.mark.parametrize("quiet", [False, True])
 def test_progress_bar_on_a_terminal_unless_quiet(eval_cli, fake_trials, monkeypatch, capsys, quiet: bool) -> None:
     monkeypatch.setattr(sys, "stderr", _Terminal())
-    assert eval_cli.main(["--controller", "pid", "--trials", "2", *(["--quiet"] if quiet else [])]) == 0
+    assert eval_cli.main([*OFF, "--controller", "pid", "--trials", "2", *(["--quiet"] if quiet else [])]) == 0
     bar = sys.stderr.getvalue()
     assert (bar == "") if quiet else ("6/6" in bar and "trial" in bar)
     assert "\r" not in capsys.readouterr().out  # the tables stay clean
+
+
+# ---------------------------------------------------------------- the mission (bookkeeping, with a fake mission)
+
+MISSION_KEYS = TRIAL_KEYS | {"outcome", "task_version", "lander", "degrade"}
+CODES = {"landed": 1, "crashed_water": 2, "crashed_hull": 3, "crashed_touchdown": 4, "lost": 5, "timed_out": 6}
+
+
+@pytest.fixture
+def fake_mission(monkeypatch: pytest.MonkeyPatch, fake_trials: types.ModuleType, eval_cli, tmp_path: Path):
+    """A stand-in `nest_mjx.evaluation.mission`: the fake trials' tilts, outcomes from the seeds (landed but every
+    4th lost and every 7th a hard touchdown), every call recorded; weights/lander.npz absent."""
+    fake = types.ModuleType("nest_mjx.evaluation.mission")
+    fake.DEGRADE_MODALITY = {"none": None, "visual": "rgb", "thermal": "thermal", "lidar": "lidar"}
+    fake.envs, fake.calls = [], []
+    task = types.SimpleNamespace(version=1, record=lambda: {"version": 1, "timeout_s": 90.0})
+
+    def mission_env(stabiliser, sensors="as-built", degrade="none", warmup_s=40.0):
+        fake.envs.append(dict(stabiliser=stabiliser, sensors=sensors, degrade=degrade, warmup_s=warmup_s))
+        return types.SimpleNamespace(task=task)
+
+    def run_missions(env, lander, wind_speed, wind_direction_deg, seeds, progress=None):
+        tilts = fake_trials.run_trials("mission", wind_speed, wind_direction_deg, seeds, progress=progress)
+        fake.calls.append(dict(lander=lander, seeds=np.array(seeds), wind_direction_deg=np.array(wind_direction_deg)))
+        outcome = np.where(seeds % 4 == 3, CODES["lost"], np.where(seeds % 7 == 5, CODES["crashed_touchdown"], 1))
+        touched = outcome != CODES["lost"]
+        return tilts | {
+            "outcome": outcome,
+            "center_distance_m": np.where(touched, 0.05 + 0.01 * (seeds % 5) + 0.02 * wind_speed, np.nan),
+            "time_s": np.where(touched, 10.0 + 3.0 * wind_speed + (seeds % 3), np.nan),
+            "window_s": np.where(touched, 12.0 + 3.0 * wind_speed + (seeds % 3), 6.0),
+        }
+
+    fake.mission_env, fake.run_missions = mission_env, run_missions
+    fake.reference_lander = lambda name, env: ("reference", name)
+    fake.outcome_names = lambda codes, bad: [None if b else {v: k for k, v in CODES.items()}[int(c)]
+                                             for c, b in zip(codes, bad)]
+    monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.mission", fake)
+    monkeypatch.setattr(nest_mjx.evaluation, "mission", fake, raising=False)
+    monkeypatch.setattr(eval_cli, "DEFAULT_LANDER", str(tmp_path / "no_lander.npz"))
+    return fake
+
+
+def test_the_mission_is_the_default_and_fills_every_column(eval_cli, fake_mission, tmp_path: Path, capsys) -> None:
+    from nest_mjx.evaluation.report import CALIBRATION_FOOTNOTE, MISSION_FOOTNOTE
+
+    doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--trials", "paper", "--warmup", "5")
+    (call,) = fake_mission.calls
+    assert fake_mission.envs == [dict(stabiliser="pid", sensors="as-built", degrade="none", warmup_s=5.0)]
+    assert call["lander"] == ("reference", "classical")  # the default where weights/lander.npz is absent
+    np.testing.assert_array_equal(call["seeds"], np.arange(15))  # the stabiliser trials' seeds
+    run = doc["run"]
+    assert (run["mission"], run["lander"], run["lander_weights"], run["degrade"]) == ("on", "classical", None, "none")
+    assert run["duration_s"] is None and run["task"] == {"version": 1, "timeout_s": 90.0}
+    for row in doc["trials"]:
+        assert set(row) == MISSION_KEYS and row["task_version"] == 1 and row["lander"] == "classical"
+        assert all(type(row[m]) is float for m in METRICS)
+        assert row["landed"] == (row["outcome"] == "landed")
+        lost = row["outcome"] == "lost"
+        assert (row["center_distance_m"] is None) == lost and (row["time_s"] is None) == lost
+        assert row["duration_s"] == (6.0 if lost else row["time_s"] + 2.0)
+    out = capsys.readouterr().out
+    assert "lander classical (sensor-based reference: thermal marker + LiDAR; the default: weights/lander.npz is absent)" in out
+    assert MISSION_FOOTNOTE in out and CALIBRATION_FOOTNOTE in out
+    trial_1 = next(line for line in out.splitlines() if line.split()[:1] == ["1"])
+    assert "— " not in trial_1 and "(0.101)" in trial_1 and "(21.81)" in trial_1 and trial_1.endswith("landed (landed)")
+    assert "Landed (%)" in out and "outcomes of the finite trials per sea state" in out
+
+
+def test_the_outcome_breakdown_and_the_wilson_intervals_agree_with_the_trials(
+    eval_cli, fake_trials, fake_mission, tmp_path: Path
+) -> None:
+    import nest_mjx.evaluation.report as rep
+
+    fake_trials.nonfinite_index = 2  # calm, seed 2: it would have landed, but the physics went non-finite
+    doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "12", "--seed", "0")
+    rows = doc["trials"]
+    assert rows[2]["outcome"] is None and rows[2]["landed"] is None and rows[2]["center_distance_m"] is None
+    for name, state in doc["summary"]["sea_states"].items():
+        mine = [r for r in rows if r["wind_speed"] == SEA_STATES[name]]
+        finite = [r for r in mine if r["outcome"] is not None]
+        assert set(state["outcomes"]) == set(rep.OUTCOMES)
+        assert sum(state["outcomes"].values()) == len(finite) == state["trials"] - state["nonfinite_trials"]
+        assert all(state["outcomes"][o] == sum(r["outcome"] == o for r in finite) for o in rep.OUTCOMES)
+        landed = [r for r in finite if r["landed"]]
+        success = state["success"]
+        assert (success["landed"], success["trials"]) == (len(landed), len(finite)) and 0 < len(landed) < len(finite)
+        ci = stats.binomtest(len(landed), len(finite)).proportion_ci(confidence_level=0.95, method="wilson")
+        assert success["ci95_pct"] == pytest.approx([100 * ci.low, 100 * ci.high], rel=1e-9)
+        assert success["rate_pct"] == pytest.approx(100 * len(landed) / len(finite))
+        for col in ("center_distance_m", "time_s"):  # the landed trials' means, not the hard touchdowns'
+            x = np.array([r[col] for r in landed])
+            half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
+            assert state[col]["mean"] == pytest.approx(x.mean(), rel=1e-12)
+            assert state[col]["ci95_half_width"] == pytest.approx(half, rel=1e-9)
+    assert doc["summary"]["quadrants"]["calm"]["following"]["outcomes"].keys() == set(rep.OUTCOMES)
+
+
+def test_the_outcome_table_counts_every_finite_trial(eval_cli, fake_mission, capsys) -> None:
+    from nest_mjx.evaluation.report import OUTCOMES
+
+    assert eval_cli.main(["--controller", "locked", "--trials", "8", "--lander", "scripted", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "lander scripted (REFERENCE: flies on the simulator's ground truth, which no deployed lander has)" in out
+    table = out.split("outcomes of the finite trials per sea state:")[1].split("\n\n")[1].splitlines()
+    assert table[0].split() == ["Sea", "state", "Trials", *OUTCOMES, "n/f"]
+    seeds = {"calm": np.arange(8), "moderate": np.arange(8, 16), "rough": np.arange(16, 24)}
+    for line in table[2:5]:
+        name, trials, landed, water, hull, touchdown, lost, timed_out, nonfinite = line.split()
+        s = seeds[name]
+        assert int(lost) == np.sum(s % 4 == 3) and int(touchdown) == np.sum((s % 4 != 3) & (s % 7 == 5))
+        assert int(landed) + int(lost) + int(touchdown) == int(trials) == 8 and water == hull == timed_out == "0"
+    summary = next(line for line in out.splitlines() if line.split()[:1] == ["calm"])
+    assert "62.5 [30.6, 86.3] (100)" in summary  # 5 of 8 landed, Wilson 95 %; the paper's 5 of 5
+
+
+def test_wilson_interval() -> None:
+    from nest_mjx.evaluation.metrics import wilson_interval
+
+    for k, n in [(0, 1), (1, 1), (15, 15), (0, 15), (7, 15), (999, 1000), (500, 1000)]:
+        ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        assert wilson_interval(k, n) == pytest.approx((ci.low, ci.high), rel=1e-9, abs=1e-12)
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+
+
+def test_degrade_builds_the_env_and_is_recorded(eval_cli, fake_mission, tmp_path: Path) -> None:
+    doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "1", "--degrade", "thermal",
+                    "--sensors", "ideal", "--seed", "4")
+    assert fake_mission.envs == [dict(stabiliser="locked", sensors="ideal", degrade="thermal", warmup_s=40.0)]
+    assert doc["run"]["degrade"] == "thermal" and all(r["degrade"] == "thermal" for r in doc["trials"])
+    np.testing.assert_array_equal(fake_mission.calls[0]["seeds"], 4 + np.arange(3))
+
+
+def test_a_learned_lander_plugs_in(eval_cli, fake_mission, tmp_path: Path, monkeypatch, capsys) -> None:
+    """`--lander PATH` (and the default weights/lander.npz where it exists) goes through
+    `agents.inference.load_lander` to `run_missions` untouched when it has init and act."""
+    import hashlib
+
+    import agents.inference
+
+    path = tmp_path / "lander.npz"
+    path.write_bytes(b"weights")
+    lander = types.SimpleNamespace(init=lambda n: (), act=lambda obs, memory: (None, memory))
+    monkeypatch.setattr(agents.inference, "load_lander", lambda p: lander if p == str(path) else pytest.fail(p),
+                        raising=False)
+    for args in (["--lander", str(path)], []):
+        monkeypatch.setattr(eval_cli, "DEFAULT_LANDER", str(path))
+        doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "1", *args)
+        assert fake_mission.calls[-1]["lander"] is lander
+        assert (doc["run"]["lander"], doc["run"]["lander_weights"]) == ("learned", str(path))
+        assert doc["run"]["lander_weights_sha256"] == hashlib.sha256(b"weights").hexdigest()
+        assert f"lander learned ({path})" in capsys.readouterr().out
+
+
+def test_a_learned_lander_not_available_yet_is_one_line(eval_cli, fake_mission, tmp_path: Path, monkeypatch,
+                                                        capsys) -> None:
+    import agents.inference
+
+    path = tmp_path / "lander.npz"
+    path.write_bytes(b"weights")
+    monkeypatch.delattr(agents.inference, "load_lander", raising=False)
+    for args in (["--lander", str(path)], []):
+        monkeypatch.setattr(eval_cli, "DEFAULT_LANDER", str(path))
+        with pytest.raises(SystemExit) as exc:
+            eval_cli.main(["--controller", "locked", *args])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and not fake_mission.calls and len(err.splitlines()) == 1
+        assert err.startswith(f"eval.py: --lander {str(path)!r}: learned lander not available yet")
+
+
+def test_the_mission_progress_bar(eval_cli, fake_mission, monkeypatch, capsys) -> None:
+    monkeypatch.setattr(sys, "stderr", _Terminal())
+    assert eval_cli.main(["--controller", "pid", "--trials", "2", "--lander", "scripted"]) == 0
+    assert "6/6" in sys.stderr.getvalue() and "pid, scripted" in sys.stderr.getvalue()
+    assert "\r" not in capsys.readouterr().out
+
+
+def test_outcomes_are_the_landing_outcomes() -> None:
+    from nest_mjx.uav.outcome import LandingOutcome
+
+    assert report.OUTCOMES == tuple(o.name.lower() for o in LandingOutcome if o != LandingOutcome.FLYING)
+
+
+def test_references_and_forced_degradations(eval_cli) -> None:
+    """The lander protocol's two references, and `--degrade`: the named modality dropped in every episode's draw,
+    the others as the suite draws them."""
+    import jax
+    import jax.numpy as jnp
+
+    from nest_mjx.control.landers import scripted_lander
+    from nest_mjx.evaluation import mission
+    from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, draw_degradation
+
+    assert mission.forced_suite("none") == RENDER_SUITES["as-built"]
+    assert tuple(mission.DEGRADE_MODALITY) == eval_cli.DEGRADES
+    for name, modality in (("visual", "rgb"), ("thermal", "thermal"), ("lidar", "lidar")):
+        suite = mission.forced_suite(name)
+        for m, faults, base in zip(MODALITIES, suite.faults(), RENDER_SUITES["as-built"].faults(), strict=True):
+            assert faults.p_dropped == (1.0 if m == modality else base.p_dropped) and faults.noise == base.noise
+        dropped = jax.vmap(lambda k: draw_degradation(suite, k).dropped)(jax.random.split(jax.random.PRNGKey(0), 8))
+        np.testing.assert_array_equal(np.asarray(dropped), np.tile(np.array(MODALITIES) == modality, (8, 1)))
+
+    n = 2
+    truth = {"pad_offset": jnp.array([[2.0, 0.0, -5.0], [0.0, 0.0, -0.1]]), "rel_vel": jnp.zeros((n, 3)),
+             "pad_vel": jnp.zeros((n, 3))}
+    scripted = mission.ScriptedLander()
+    assert scripted.privileged and scripted.init(n) == ()
+    ids, memory = scripted.act({"truth": truth}, scripted.init(n))
+    np.testing.assert_array_equal(ids, jax.vmap(scripted_lander)(truth)) and memory == ()
+    render = RenderConfig()
+    classical = mission.ClassicalLander(0.1, render)
+    assert not getattr(classical, "privileged", False) and hash(classical) == hash(mission.ClassicalLander(0.1, render))
+    obs = {"rgb": jnp.zeros((n, 64, 64, 3)), "thermal": jnp.zeros((n, 32, 32)), "lidar": jnp.full((n, 16, 64), 5.0),
+           "mask": jnp.ones((n, 3)), "nav": jnp.zeros((n, 13))}
+    ids, memory = classical.act(obs, classical.init(n))
+    assert ids.shape == (n,) and ids.dtype == jnp.int32 and memory.offset.shape == (n, 2)
+    learned = mission.MemorylessLander(lambda o: jnp.argmax(o["nav"][:, :3], axis=-1))
+    assert learned.init(n) == () and learned.act(obs, ())[0].dtype == jnp.int32
+

@@ -1,16 +1,20 @@
-"""Trial metrics in plain numpy: stabilisation efficacy, Student-t 95 % confidence intervals, sea-state groups.
+"""Trial metrics in plain numpy: stabilisation efficacy, Student-t 95 % confidence intervals, Wilson intervals of a
+success rate, sea-state groups.
 
 Efficacy follows the paper: (1 - mean Nest tilt / mean deck tilt) x 100, the share of the
 deck's tilt the Nest takes away. Confidence intervals are the Student-t interval of a mean
 over independent trials; the t quantile is computed exactly (the closed-form t
 distribution function for integer degrees of freedom, Abramowitz & Stegun 26.7.3-4,
-inverted by bisection), so this module needs nothing beyond numpy.
+inverted by bisection), so this module needs nothing beyond numpy. A success rate (the
+share of trials landed) gets the Wilson score interval, which stays inside [0, 1] and
+keeps its width at 0 or n successes, where the normal approximation collapses to a point.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import statistics
 from collections.abc import Mapping
 
 import numpy as np
@@ -61,6 +65,20 @@ def summarise(values: np.ndarray) -> tuple[float, float]:
     if x.size == 1:
         return mean, math.nan
     return mean, t_quantile(x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+
+
+def wilson_interval(successes: int, trials: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """The Wilson score interval (lower, upper) of a success probability from `successes` of `trials`; nan, nan for
+    no trials."""
+    if not 0 <= successes <= trials:
+        raise ValueError(f"expected 0 <= successes <= trials, got {successes} of {trials}")
+    if trials == 0:
+        return math.nan, math.nan
+    z = statistics.NormalDist().inv_cdf(0.5 + confidence / 2.0)
+    p, z2 = successes / trials, z * z / trials
+    centre = (p + z2 / 2.0) / (1.0 + z2)
+    half = z * math.sqrt(p * (1.0 - p) / trials + z2 / (4.0 * trials)) / (1.0 + z2)
+    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def sea_state_masks(wind_speed: np.ndarray, sea_states: Mapping[str, float]) -> dict[str, np.ndarray]:

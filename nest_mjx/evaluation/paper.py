@@ -2,7 +2,7 @@
 
 The table's caption groups the trials: calm = trials 1-5 (U10 = 2 m/s), moderate = 6-10
 (4 m/s), rough = 11-15 (6 m/s), each at wind directions 0, 22.5, 45, 67.5 and 90 deg
-relative to the bow. `SEA_STATES` mirrors `waves.PRESETS` (a test keeps them equal) so
+relative to the bow; every one landed (`PAPER_LANDED_PCT`). `SEA_STATES` mirrors `waves.PRESETS` (a test keeps them equal) so
 that the evaluator's bookkeeping needs no jax import.
 """
 
@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from importlib import resources
 
 SEA_STATES: dict[str, float] = {"calm": 2.0, "moderate": 4.0, "rough": 6.0}
+#: Every one of the paper's 15 trials landed ("the system achieved a 100% landing success rate"): its share per sea state.
+PAPER_LANDED_PCT = 100.0
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,93 @@
+"""eval.py's whole mission end to end, for real, on a tiny batch: every column of the paper's table filled.
+
+One run of eval.py's `__main__` in a child process (one compile each of the warm-up, the launch and the flight),
+CPU-sized and honest about it:
+- one trial per sea state (`--trials 1`, seed 0: calm, moderate, rough), the `locked` stabiliser (the cheapest to
+  compile), a 1 s warm-up (the compiled warm-up is the one of any length), the scripted reference lander; on seed 0
+  all three land (on the locked deck in rough seas the scripted lander crashed at touchdown on seeds 3 and 6, and
+  with no warm-up on seeds 0, 3, 6 and 9: the unstabilised deck is what the mission's table is there to show);
+- landing task v1 with the test-only start box of tests/test_landing_env.py (1-1.5 m from the pad, 4.5-5 m above the
+  sea, instead of 2-8 m and 6-12 m), so every landing is decided within ~20 s; every other number is the task's;
+- the child compiles with LLVM's cheap settings (`CHEAP_COMPILE`): half the compile time for twice the run time,
+  which here is the better trade (the three programs' XLA compile, 70 s instead of 186 s on 2 shared cores);
+  with the session's persistent compilation cache, as tests/test_train_cli.py's children.
+The bookkeeping around it (flags, JSON, Wilson intervals, the outcome table, the learned lander's plug) is tested
+with a fake mission in tests/test_eval_cli.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nest_mjx.evaluation import report
+from nest_mjx.evaluation.paper import SEA_STATES
+from nest_mjx.uav.task import LandingTask
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
+COLUMNS = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct", "center_distance_m", "time_s")
+CHEAP_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+#: eval.py run as `python eval.py ARGS`, the mission's task swapped for the short one first.
+CHILD = f"""
+import runpy, sys
+from nest_mjx.evaluation import mission
+from nest_mjx.uav.task import LandingTask
+mission.TASK = LandingTask(start_distance={SHORT.start_distance}, start_height={SHORT.start_height})
+sys.argv = ["eval.py", *sys.argv[1:]]
+runpy.run_path("eval.py", run_name="__main__")
+"""
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str]:
+    """(the JSON, stdout) of `eval.py --controller locked --trials 1 --lander scripted --warmup 1` on the short task."""
+    import jax
+
+    out = tmp_path_factory.mktemp("mission") / "mission.json"
+    cache = {"JAX_COMPILATION_CACHE_DIR": os.path.abspath(jax.config.jax_compilation_cache_dir),
+             "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": str(jax.config.jax_persistent_cache_min_compile_time_secs),
+             "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {CHEAP_COMPILE}".strip()}
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD, "--controller", "locked", "--trials", "1", "--lander", "scripted", "--warmup", "1",
+         "--json", str(out), "--quiet"],
+        cwd=ROOT, capture_output=True, text=True, timeout=900, env=os.environ | cache,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(out.read_text()), proc.stdout
+
+
+def test_every_trial_lands_with_every_column_filled(run) -> None:
+    doc, _ = run
+    assert doc["run"]["task"] == json.loads(json.dumps(SHORT.record())) and doc["run"]["lander"] == "scripted" and doc["run"]["mission"] == "on"
+    assert [r["wind_speed"] for r in doc["trials"]] == list(SEA_STATES.values())
+    for row in doc["trials"]:
+        assert (row["outcome"], row["landed"], row["task_version"]) == ("landed", True, 1), row
+        assert all(isinstance(row[c], float) and math.isfinite(row[c]) for c in COLUMNS), row
+        assert 0.0 <= row["center_distance_m"] < SHORT.pad_radius and 0.0 < row["time_s"] < 30.0
+        # The tilts' window: launch to the outcome, decided at the settle check 2 s after first contact.
+        assert row["time_s"] + SHORT.settle_s - 1e-3 <= row["duration_s"] <= row["time_s"] + SHORT.settle_s + 0.1 + 1e-3
+        assert 0.0 < row["mean_deck_tilt_deg"] < 10.0 and 0.0 <= row["below_1deg_pct"] <= 100.0
+
+
+def test_the_summary_and_its_outcome_breakdown_are_consistent(run) -> None:
+    doc, out = run
+    for name, state in doc["summary"]["sea_states"].items():
+        rows = [r for r in doc["trials"] if r["wind_speed"] == SEA_STATES[name]]
+        assert sum(state["outcomes"].values()) == state["trials"] == len(rows) == 1
+        assert state["outcomes"] == {o: int(o == "landed") for o in report.OUTCOMES}
+        assert state["success"]["landed"] == state["success"]["trials"] == 1 and state["success"]["rate_pct"] == 100.0
+        assert all(state[c]["mean"] == pytest.approx(rows[0][c]) for c in COLUMNS)
+    summary = out.split("Sea state")[1]
+    rows = [line for line in summary.splitlines() if line.split()[:1] in (["calm"], ["moderate"], ["rough"])]
+    assert len(rows) == 3 and not any("—" in line or "n/f" in line for line in rows)  # every column filled
+    assert all("100.0 [20.7, 100.0] (100)" in line for line in rows)  # 1 of 1 landed, Wilson 95 %
+    assert report.MISSION_FOOTNOTE in out and report.CALIBRATION_FOOTNOTE in out
+    assert "lander scripted (REFERENCE:" in out
