@@ -61,14 +61,6 @@ def apply_policy(params: PolicyParams, obs: jax.Array, activation: str) -> jax.A
     return params.action_low + (unit + 1.0) * 0.5 * (params.action_high - params.action_low)
 
 
-def policy_stabiliser(policy: Policy) -> tuple[Callable, PolicyParams, tuple]:
-    """The stabiliser's policy file as a stabiliser of the simulator (`nest_mjx.control.stabilisers.Stabiliser`)."""
-    from nest_mjx.control.stabilisers import make_policy_stabiliser
-
-    params, activation = policy_params(policy)
-    return make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation)), params, ()
-
-
 def lander_actor(lander: LanderPolicy) -> Callable[[Mapping[str, jax.Array]], jax.Array]:
     """The lander file's greedy action ids (...) for (batched) `nest_landing` observations, jittable, full float32."""
     params = {k: jnp.asarray(v) for k, v in lander.params.items()}
@@ -80,4 +72,4 @@ def lander_actor(lander: LanderPolicy) -> Callable[[Mapping[str, jax.Array]], ja
     return act
 
 
-__all__ = ["PolicyParams", "apply_policy", "lander_actor", "policy_params", "policy_stabiliser"]
+__all__ = ["PolicyParams", "apply_policy", "lander_actor", "policy_params"]

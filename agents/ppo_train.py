@@ -5,10 +5,14 @@ PureJaxRL style, as `agents.sac_train`: `make_train(env, config)` returns `init_
 decisions, GAE over them, then `update_epochs` passes of `minibatches` Adam steps on the
 PPO loss (`agents.ppo`). Checkpoints are `agents.checkpoint`'s, exact to the bit.
 
-Env contract: `nest_mjx.envs.autoreset.LandingAutoReset` around a `NestLandingEnv`
-(batched over B = num_envs, discrete actions (B,) int). Its `info["ended"]` gives the
-finished step's outcome before the restart; `info["truth"]` and `info["pad_rays"]` of
-the observed state feed the critic, the teacher and the auxiliary targets only. A step
+Env contract (`nest_mjx.envs.autoreset.LandingAutoReset` around a `NestLandingEnv`
+keeps it): batched over B = num_envs, discrete actions (B,) int, episodes that end by
+themselves (done: terminal, no time-limit truncation), finished envs restarted; per env,
+`info["truth"]` (`pad_offset`, `rel_vel`, `pad_vel`, `distance`), `info["time"]`,
+`info["pad_rays"]` (3,) and `info["teacher"]` (an action id of a privileged teacher) of
+the observed state, which feed the critic, the teacher term and the auxiliary targets
+only; `info["ended"]` (`nonfinite`, `landed`, `center_distance`, `mission_time`) of the
+step before any restart; `metrics["distance"]` at the step's end. A step
 whose physics went non-finite (`info["ended"]["nonfinite"]`) or holds a non-finite
 number is left out of the loss, the normalisers and the statistics, and counted.
 
@@ -32,8 +36,6 @@ from agents import normalizer
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import fusion_init, heads, latent, privileged_features
 from agents.ppo import Batch, PPOConfig, gae, ppo_loss
-from nest_mjx.control.landers import scripted_lander
-from nest_mjx.uav.outcome import LandingOutcome
 
 Array = jax.Array
 Metrics = dict[str, Array]
@@ -149,13 +151,13 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         done = jnp.where(valid, next_state.done, 1.0)
         batch = Batch(
             obs=state.obs, privileged=privileged, action=action, log_prob=log_prob, advantage=jnp.zeros(n),
-            target=jnp.zeros(n), teacher=jax.vmap(scripted_lander)(state.info["truth"]),
+            target=jnp.zeros(n), teacher=state.info["teacher"],
             seen=(state.info["pad_rays"] > 0).astype(jnp.float32), pad_offset=state.info["truth"]["pad_offset"],
             valid=valid,
         )
         episode_return = ls.episode_return + reward
         finished = valid & (done > 0)
-        landed = finished & (ended["outcome"] == LandingOutcome.LANDED)
+        landed = finished & ended["landed"]
         stats = {
             "valid": jnp.sum(valid, dtype=jnp.float32), "reward": _masked_sum(reward, valid),
             "episodes": jnp.sum(finished, dtype=jnp.float32), "landed": jnp.sum(landed, dtype=jnp.float32),

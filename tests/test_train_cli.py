@@ -35,7 +35,9 @@ def _run(script: str, *args: str, env: dict[str, str] | None = None) -> subproce
 @pytest.mark.parametrize(
     "args",
     [["--sea", "stormy"], ["--envs", "0"], ["--steps", "-5"], ["--seed", "x"], ["--resume", "/nonexistent/run"],
-     ["--envs", "256"], ["--max-minutes", "0"], ["--sensors", "perfect"], ["--checkpoint-every", "-1"]],
+     ["--envs", "256"], ["--max-minutes", "0"], ["--sensors", "perfect"], ["--checkpoint-every", "-1"],
+     ["--agent", "pilot"], ["--stabiliser", "weights/stabiliser.npz"], ["--agent", "lander", "--stabiliser", "README.md"],
+     ["--agent", "lander", "--stabiliser", "/nonexistent/stabiliser.npz"], ["--agent", "lander", "--resume", "/nonexistent"]],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     proc = _run("train.py", *args)
@@ -44,7 +46,7 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     assert len(lines) == 1 and lines[0].startswith("train.py: ") and "Traceback" not in proc.stderr
 
 
-TOY_ARGS = ["--sea", "calm", "--envs", "2", "--steps", "600"]  # 3 epochs of 200 transitions; learning from epoch 2
+TOY_ARGS = ["--agent", "stabiliser", "--sea", "calm", "--envs", "2", "--steps", "600"]  # 3 epochs of 200; learning from 2
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +81,7 @@ def test_the_learning_curve_is_drawn_or_its_absence_said(run_folder: Path, tmp_p
 
 
 def test_a_finished_run_is_not_overwritten(run_folder: Path) -> None:
-    proc = _run("train.py", "--envs", "2", "--steps", "200", "--out", str(run_folder))
+    proc = _run("train.py", "--agent", "stabiliser", "--envs", "2", "--steps", "200", "--out", str(run_folder))
     assert proc.returncode == 2 and "--resume" in proc.stderr
 
 

@@ -20,6 +20,8 @@ import jax
 import jax.numpy as jnp
 from brax.envs.base import State, Wrapper
 
+from nest_mjx.uav.outcome import LandingOutcome
+
 
 class FreshSeaAutoReset(Wrapper):
     """Batched auto-reset that restarts finished envs on a fresh sea (new key each time)."""
@@ -62,10 +64,15 @@ class StaggeredEpisodes(Wrapper):
 ENDED_KEYS = ("nonfinite", "outcome", "center_distance", "mission_time")  # the finished step's, kept in info["ended"]
 
 
+def _ended(state: State) -> dict[str, jax.Array]:
+    """The step's `ENDED_KEYS` and whether it landed, before any restart."""
+    return {k: state.info[k] for k in ENDED_KEYS} | {"landed": state.info["outcome"] == LandingOutcome.LANDED}
+
+
 class LandingAutoReset(Wrapper):
     """Batched `nest_landing` (wraps the single-env `NestLandingEnv`) with restarts for training.
 
-    After every batched step, `info["ended"]` holds that step's `ENDED_KEYS` before any
+    After every batched step, `info["ended"]` holds that step's `ENDED_KEYS` (and `landed`) before any
     restart (the episode statistics and the trainer's validity read them), then every
     finished env restarts with a fresh key: relaunched on its running sea, or reset on a
     fresh one where its physics went non-finite. The step's reward and done are kept.
@@ -73,11 +80,11 @@ class LandingAutoReset(Wrapper):
 
     def reset(self, rng: jax.Array) -> State:
         state = jax.vmap(self.env.reset)(rng)
-        return state.replace(info=state.info | {"ended": {k: state.info[k] for k in ENDED_KEYS}})
+        return state.replace(info=state.info | {"ended": _ended(state)})
 
     def step(self, state: State, action: jax.Array) -> State:
         state = jax.vmap(self.env.step)(state.replace(info={k: v for k, v in state.info.items() if k != "ended"}), action)
-        ended = {k: state.info[k] for k in ENDED_KEYS}
+        ended = _ended(state)
 
         def restart(state: State) -> State:
             keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])

@@ -20,7 +20,8 @@ velocity (3), attitude quaternion (4, w first) and body rates (3).
 
 Info (training-only ground truth and bookkeeping): `truth` (`pad_offset` pad centre
 minus UAV centre and `rel_vel` UAV minus pad velocity, both in the UAV's true heading
-frame; `pad_vel` world; `distance` to the standing point over the pad), `degradation`
+frame; `pad_vel` world; `distance` to the standing point over the pad), `teacher` (the
+scripted lander's action on that truth: a label for training aids), `degradation`
 (the episode's draw), `pad_rays` (rays of each modality on the pad), `outcome`
 (`LandingOutcome`), `center_distance`, `mission_time`, `touchdown_speed`, `time` (s
 since the start), `task_version`, `nonfinite` (sticky: the physics went non-finite in
@@ -54,7 +55,7 @@ import jax.numpy as jnp
 from brax.envs import register_environment
 from brax.envs.base import Env, State
 
-from nest_mjx.control.landers import ACTIONS, STAND_HEIGHT, twist_command
+from nest_mjx.control.landers import ACTIONS, STAND_HEIGHT, scripted_lander, twist_command
 from nest_mjx.control.stabilisers import Stabiliser, baseline, observe_one
 from nest_mjx.rendering import (
     RENDER_SUITES, Degradation, RenderConfig, RenderSuite, Sea, draw_degradation, make_scene, render_frame,
@@ -182,8 +183,9 @@ class NestLandingEnv(Env):
 
     def _info(self, sim: SimState, degradation: Degradation, pad_rays: jax.Array, rng: jax.Array, nonfinite: jax.Array) -> dict:
         monitor = sim.payload.monitor
+        truth = self._truth(sim)
         return {
-            "rng": rng, "truth": self._truth(sim), "degradation": degradation, "pad_rays": pad_rays,
+            "rng": rng, "truth": truth, "teacher": scripted_lander(truth), "degradation": degradation, "pad_rays": pad_rays,
             "outcome": monitor.outcome, "center_distance": monitor.center_distance, "mission_time": monitor.mission_time,
             "touchdown_speed": monitor.touchdown_speed, "time": sim.payload.time,
             "task_version": jnp.asarray(self.task.version, jnp.int32), "nonfinite": nonfinite,
