@@ -60,7 +60,11 @@ GAMMA = 0.5
 # the aligned plant it will run on, with the cold start still in every episode.
 EPISODE_STEPS = 3000
 LANDER_SUITE = "degraded"  # the lander trains with every degradation drawn per episode (dropouts 10 % per modality)
-IMITATION_SHARE = 0.6  # of the run's transitions over which the teacher's weight falls to zero (agents.ppo)
+IMITATION_SHARE = 0.6  # of the run's transitions over which the teacher's weight falls to its floor (agents.ppo)
+# The floor: 0.1 for a GPU-sized batch; 1 (no decay) below 256 envs, where the returns of so few envs are too noisy
+# a gradient to hold a policy on their own (CPU, 8 envs, the short test task: the greedy distance to the pad after
+# 4 s fell from 5.02 m to 2.13 m with the weight held at 1; with it falling to 0, 16 envs lost the teacher's 73 %
+# agreement again: agents/ppo.py).
 
 
 class Recipe(NamedTuple):
@@ -146,7 +150,8 @@ def lander_recipe(settings: dict) -> Recipe:
     rollout = 16
     config = PPOTrainConfig(
         num_envs=envs, rollout_steps=rollout, total_env_steps=settings["steps"], seed=settings["seed"],
-        ppo=PPOConfig(minibatches=8 if wide else 4, imitation_steps=max(1, int(IMITATION_SHARE * settings["steps"]))),
+        ppo=PPOConfig(minibatches=8 if wide else 4, imitation_steps=max(1, int(IMITATION_SHARE * settings["steps"])),
+                      imitation_floor=0.1 if wide else 1.0),
     )
     stabiliser = policy_stabiliser(Policy.load(settings["stabiliser"]))
     env = LandingAutoReset(NestLandingEnv(sea=settings["sea"], stabiliser=stabiliser, suite=settings["suite"]))

@@ -19,7 +19,8 @@ scripted ground-truth lander labels the states the student itself visits, and it
 weight falls linearly over `imitation_steps` transitions to `imitation_floor` of itself.
 The floor is there because, measured on the CPU (16 envs, calm, 60 epochs of 256
 decisions), the teacher agreement rose to 73 % while the weight fell, then collapsed to
-0 % once it reached zero: so few envs' returns are too noisy a gradient to hold a policy.
+0 % once it reached zero: so few envs' returns are too noisy a gradient to hold a policy
+(train.py holds the weight at 1 below 256 envs).
 """
 
 from __future__ import annotations

@@ -1,0 +1,184 @@
+"""The learned lander: masked modalities, numpy/JAX parity of the exported file, GAE, and real learning on the CPU.
+
+The network tests need no env. The learning test trains PPO (with its teacher term held at weight 1, as train.py does
+below 256 envs) on `nest_landing` at CPU size and
+asks that the greedy policy's distance to the pad after `HORIZON` decisions, from the same fixed starts, falls by at
+least 30 % against the untrained policy. CPU-sized, and honest about it: the stabiliser is `locked` (the cheapest to
+compile), no warm-up, and the start box is tests/test_landing_env.py's `SHORT` (1-1.5 m out, 4.5-5 m up); every other
+number of the task is v1's. One trainer is built per module and shared with the exact-resume test.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from agents import normalizer
+from agents.checkpoint import load_checkpoint, save_checkpoint
+from agents.export import lander_policy
+from agents.fusion import FusionConfig, fusion_init, heads, latent
+from agents.jax_policy import lander_actor
+from agents.lander_inference import MODALITIES, LanderPolicy
+from agents.ppo import PPOConfig, gae
+from agents.ppo_train import PPOTrainConfig, make_train
+from nest_mjx.control.landers import ACTIONS
+from nest_mjx.envs.autoreset import LandingAutoReset
+from nest_mjx.envs.landing import NestLandingEnv
+from nest_mjx.uav.task import LandingTask
+
+SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
+ENVS, EPOCHS, HORIZON = 8, 24, 40  # 24 epochs of 8 x 16 decisions; the greedy check flies 4 s
+CONFIG = FusionConfig()
+
+
+def _observations(rng: np.random.Generator, batch: int) -> dict[str, np.ndarray]:
+    spec = CONFIG.spec
+    return {
+        "rgb": rng.random((batch, *spec.rgb_shape), np.float32),
+        "thermal": rng.random((batch, *spec.thermal_shape), np.float32),
+        "lidar": 30.0 * rng.random((batch, *spec.lidar_shape), np.float32),
+        "mask": (rng.random((batch, 3)) > 0.3).astype(np.float32),
+        "nav": rng.normal(size=(batch, spec.nav_dim)).astype(np.float32),
+    }
+
+
+@pytest.fixture(scope="module")
+def exported() -> tuple[dict, LanderPolicy, normalizer.NormalizerState]:
+    """Fresh parameters, a non-trivial navigation normaliser, and their export."""
+    params = fusion_init(jax.random.PRNGKey(3), len(ACTIONS), CONFIG)
+    # Untrained heads are scaled down: scale the policy's last layer up so that the logits differ visibly.
+    params["encoder"]["policy_w2"] = params["encoder"]["policy_w2"] * 100.0
+    nav = normalizer.update(normalizer.normalizer_init(13), jax.random.normal(jax.random.PRNGKey(4), (64, 13)) * 3 + 1)
+    return params, lander_policy(params, nav, CONFIG), nav
+
+
+def test_a_dropped_modality_changes_nothing_and_a_delivered_one_does(exported) -> None:
+    _, policy, _ = exported
+    rng = np.random.default_rng(0)
+    obs = _observations(rng, 6)
+    base = policy.logits(obs)
+    for i, name in enumerate(MODALITIES):
+        masked = dict(obs, mask=obs["mask"].copy())
+        masked["mask"][:, i] = 0.0
+        before = policy.logits(masked)
+        changed = dict(masked, **{name: rng.random(obs[name].shape, np.float32) * 50.0})
+        np.testing.assert_array_equal(policy.logits(changed), before)  # masked out of attention and pooling: exact
+        delivered = dict(obs, mask=np.ones_like(obs["mask"]), **{name: changed[name]})
+        assert np.abs(policy.logits(delivered) - policy.logits(dict(obs, mask=np.ones_like(obs["mask"])))).max() > 1e-3
+    assert np.isfinite(base).all()
+    everything_dropped = dict(obs, mask=np.zeros_like(obs["mask"]))
+    assert np.isfinite(policy.logits(everything_dropped)).all()  # the navigation token alone
+
+
+def test_the_numpy_lander_matches_jax_and_survives_its_file(exported, tmp_path) -> None:
+    params, policy, nav = exported
+    obs = _observations(np.random.default_rng(1), 5)
+    logits, _, _ = heads(params, latent(params, obs, nav.mean, normalizer.std(nav), CONFIG), jnp.zeros((5, 11)))
+    assert np.abs(policy.logits(obs) - np.asarray(logits)).max() < 1e-4
+    assert np.array_equal(np.asarray(jax.jit(lander_actor(policy))(obs)), policy.act(obs))
+    path = str(tmp_path / "lander.npz")
+    policy.save(path)
+    np.testing.assert_array_equal(LanderPolicy.load(path).logits(obs), policy.logits(obs))
+
+
+@pytest.mark.parametrize("damage", ["kind", "missing", "nonfinite", "shape", "truncated"])
+def test_a_bad_lander_file_is_refused_in_one_line(exported, tmp_path, damage: str) -> None:
+    _, policy, _ = exported
+    arrays = policy.arrays()
+    if damage == "kind":
+        arrays["kind"] = np.asarray("stabiliser")
+    elif damage == "missing":
+        del arrays["l1_wo"]
+    elif damage == "nonfinite":
+        arrays["l0_w1"] = arrays["l0_w1"].copy()
+        arrays["l0_w1"][0, 0] = np.nan
+    elif damage == "shape":
+        arrays["pos_rgb"] = arrays["pos_rgb"][:-1]
+    path = tmp_path / "bad.npz"
+    np.savez(path, **arrays)
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(ValueError) as err:
+        LanderPolicy.load(str(path))
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_gae_is_the_discounted_sum_of_td_errors_within_episodes() -> None:
+    rng = np.random.default_rng(2)
+    steps, envs, gamma, lam = 7, 3, 0.9, 0.8
+    reward, value = rng.normal(size=(steps, envs)), rng.normal(size=(steps, envs))
+    done = (rng.random((steps, envs)) < 0.3).astype(np.float64)
+    last = rng.normal(size=envs)
+    advantage, target = gae(jnp.asarray(reward), jnp.asarray(value), jnp.asarray(done), jnp.asarray(last), gamma, lam)
+    following = np.concatenate([value[1:], last[None]])
+    delta = reward + gamma * following * (1 - done) - value
+    expected = np.zeros((steps, envs))
+    for t in range(steps):
+        weight = np.ones(envs)
+        for k in range(t, steps):
+            expected[t] += weight * delta[k]
+            weight = weight * gamma * lam * (1 - done[k])
+    np.testing.assert_allclose(np.asarray(advantage), expected, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(target), expected + value, atol=1e-5)
+
+
+@pytest.fixture(scope="module")
+def trainer():
+    """The CPU-sized lander trainer on the short task, its untrained state and a greedy distance check."""
+    base = NestLandingEnv(sea="calm", stabiliser="locked", task=SHORT, warmup_s=0.0, suite="degraded")
+    config = PPOTrainConfig(num_envs=ENVS, rollout_steps=16, total_env_steps=ENVS * 16 * EPOCHS, seed=0,
+                            ppo=PPOConfig(minibatches=4, imitation_floor=1.0))  # train.py's CPU-sized setting
+    init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
+
+    @jax.jit
+    def greedy_distance(policy_params: dict, keys: jax.Array) -> jax.Array:
+        """Mean distance to the standing point over the pad after HORIZON greedy decisions (a decided env stays put)."""
+        from agents.lander_inference import lander_logits
+
+        def one(state, _):
+            action = jnp.argmax(lander_logits(policy_params, state.obs, CONFIG.spec, jnp), axis=-1)
+            moved = jax.vmap(base.step)(state, action)
+            keep = state.done > 0
+            return jax.tree.map(lambda old, new: jnp.where(keep.reshape(keep.shape + (1,) * (new.ndim - 1)), old, new),
+                                state, moved), None
+
+        state, _ = jax.lax.scan(one, jax.vmap(base.reset)(keys), None, length=HORIZON)
+        return jnp.mean(state.metrics["distance"])
+
+    return config, init_fn, epoch_fn, greedy_distance
+
+
+def _weights(state) -> dict:
+    return {k: jnp.asarray(v) for k, v in lander_policy(state.params, state.nav_norm, CONFIG).params.items()}
+
+
+@pytest.mark.slow
+def test_a_short_cpu_training_brings_the_lander_closer_to_the_pad(trainer) -> None:
+    config, init_fn, epoch_fn, greedy_distance = trainer
+    keys = jax.random.split(jax.random.PRNGKey(2024), 8)
+    state = init_fn()
+    untrained = float(greedy_distance(_weights(state), keys))
+    for _ in range(EPOCHS):
+        state, metrics = epoch_fn(state)
+    trained = float(greedy_distance(_weights(state), keys))
+    assert int(metrics["nonfinite_total"]) == 0
+    assert float(metrics["teacher_loss"]) < 2.2  # from ln 14 = 2.64, uniform over the actions
+    assert trained <= 0.7 * untrained, (untrained, trained)  # measured: 5.02 m -> 2.13 m
+
+
+@pytest.mark.slow
+def test_a_lander_checkpoint_resumes_bit_for_bit(trainer, tmp_path) -> None:
+    config, init_fn, epoch_fn, _ = trainer
+    state, _ = epoch_fn(init_fn())
+    path = str(tmp_path / "checkpoint.npz")
+    save_checkpoint(path, state, {"rows": [1]})
+    resumed, extra = load_checkpoint(path, init_fn(jax.random.PRNGKey(7)))
+    assert extra == {"rows": [1]}
+    after, _ = epoch_fn(state)
+    again, _ = epoch_fn(resumed)
+    for a, b in zip(jax.tree.leaves(after), jax.tree.leaves(again)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
