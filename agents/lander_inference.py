@@ -106,10 +106,10 @@ def _attention(p: Mapping[str, Any], i: int, x: Any, key_mask: Any, heads: int, 
     """Multi-head self-attention of layer i over the tokens whose key_mask is set."""
     *lead, count, width = x.shape
     qkv = (x @ p[f"l{i}_wqkv"] + p[f"l{i}_bqkv"]).reshape(*lead, count, 3, heads, width // heads)
-    q, k, v = qkv[..., 0, :, :], qkv[..., 1, :, :], qkv[..., 2, :, :]
-    logits = xp.einsum("...qhd,...khd->...hqk", q, k) / math.sqrt(width // heads)
+    q, k, v = (xp.swapaxes(qkv[..., j, :, :], -3, -2) for j in range(3))  # (..., heads, tokens, width / heads)
+    logits = q @ xp.swapaxes(k, -1, -2) / math.sqrt(width // heads)
     weights = _softmax(xp.where(key_mask[..., None, None, :], logits, MASKED_LOGIT), xp)
-    out = xp.einsum("...hqk,...khd->...qhd", weights, v).reshape(*lead, count, width)
+    out = xp.swapaxes(weights @ v, -3, -2).reshape(*lead, count, width)
     return out @ p[f"l{i}_wo"] + p[f"l{i}_bo"]
 
 

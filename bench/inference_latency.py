@@ -1,10 +1,13 @@
-"""Per-action latency of the exported policy under numpy alone, on one CPU core.
+"""Per-action latency of an exported policy under numpy alone, on one CPU core: the stabiliser's or the lander's.
 
     python bench/inference_latency.py [--weights weights/stabiliser.npz] [--calls 20000]
+    python bench/inference_latency.py --weights weights/lander.npz --calls 2000
 
 Pins BLAS to one thread (and the process to one core where the OS allows it) before
-numpy loads, then times single-observation calls of `agents.inference.Policy`, the way
-a robot's 50 Hz control loop would call it. No JAX is imported.
+numpy loads, then times single-observation calls, the way the robot's loop would call
+it: `agents.inference.Policy` at the stabiliser's 50 Hz, or a lander file (kind
+"lander", `agents.inference.load_lander`) at the UAV's 10 Hz decisions, on random
+images of the env's shapes with every modality delivered. No JAX is imported.
 """
 
 from __future__ import annotations
@@ -22,7 +25,22 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from agents.inference import Policy  # noqa: E402
+from agents.inference import Policy, load_lander, read_npz  # noqa: E402
+
+
+def _observations(weights: str, calls: int):
+    """(the policy, `calls` single observations for it): a lander's obs dicts or the stabiliser's vectors."""
+    rng = np.random.default_rng(0)
+    if str(read_npz(weights, "policy").get("kind", "")) == "lander":
+        lander = load_lander(weights)
+        spec = lander.spec
+        shapes = {"rgb": spec.rgb_shape, "thermal": spec.thermal_shape, "lidar": spec.lidar_shape}
+        obs = [{name: rng.random(shape, np.float32) for name, shape in shapes.items()}
+               | {"mask": np.ones(3, np.float32), "nav": rng.normal(size=spec.nav_dim).astype(np.float32)}
+               for _ in range(min(calls, 64))]
+        return lander.act, [obs[i % len(obs)] for i in range(calls)]
+    policy = Policy.load(weights)
+    return policy, list(rng.normal(size=(calls, policy.obs_dim)).astype(np.float32) * 0.05)
 
 
 def main() -> None:
@@ -32,8 +50,7 @@ def main() -> None:
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    policy = Policy.load(args.weights)
-    obs = np.random.default_rng(0).normal(size=(args.calls, policy.obs_dim)).astype(np.float32) * 0.05
+    policy, obs = _observations(args.weights, args.calls)
     for o in obs[:500]:  # warm caches
         policy(o)
     times = np.empty(args.calls)
