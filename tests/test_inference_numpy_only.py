@@ -1,4 +1,5 @@
-"""agents/inference.py runs a policy in a Python where importing jax fails, and is the policy eval.py runs in JAX."""
+"""agents/inference.py runs a policy (and a lander) in a Python where importing jax fails, and is the policy eval.py runs
+in JAX."""
 
 import subprocess
 import sys
@@ -29,6 +30,19 @@ SCRIPT = textwrap.dedent(
     assert batch.shape == (32, 2) and batch.dtype == np.float32
     assert np.all(np.abs(batch) <= 0.2)
     np.testing.assert_allclose(policy(obs[3]), batch[3], rtol=1e-6)
+
+    from agents.inference import load_lander
+    from agents.lander_inference import LanderPolicy, LanderSpec, weight_shapes
+
+    spec = LanderSpec()
+    weights = {k: rng.normal(0, 0.2, s) for k, s in weight_shapes(spec, 16, 32, 1, 14).items()}
+    LanderPolicy.from_parts(spec, weights | {"nav_mean": np.zeros(13), "nav_std": np.ones(13)}).save(sys.argv[1][:-4] + "-lander.npz")
+    lander = load_lander(sys.argv[1][:-4] + "-lander.npz")
+    views = {"rgb": spec.rgb_shape, "thermal": spec.thermal_shape, "lidar": spec.lidar_shape}
+    seen = {k: rng.random((4, *v)) for k, v in views.items()} | {"mask": np.ones((4, 3)), "nav": rng.normal(size=(4, 13))}
+    actions = lander.act(seen)
+    assert actions.shape == (4,) and np.all((0 <= actions) & (actions < 14))
+    assert lander.act({k: v[1] for k, v in seen.items()}) == actions[1]
     assert not any(m.split(".")[0] in ("jax", "jaxlib") and sys.modules[m] for m in sys.modules)
     print("ok", batch[0])
     """
