@@ -14,7 +14,7 @@ locked, printing the mean deck tilt per sea state next to the paper's (0.62 / 2.
 
 `--record PATH` runs what README.md's "Calibration" quotes and writes it as JSON: the
 default vessel on the paper's 15 trials exactly as `python eval.py --controller locked
---trials paper` runs them (seeds 0..14, `WARMUP_S` unscored, 60 s scored), and the
+--trials paper --mission off` runs them (seeds 0..14, `WARMUP_S` unscored, 60 s scored), and the
 `RECORD_SCALES` sweep and the `RECORD_WHAT_IFS` (each calibration choice undone) at `--seeds 2
 --warmup 8 --duration 20`, with the commit and the
 fingerprint of the settings it ran (`config_fingerprint`). The numbers live in the record,
@@ -130,7 +130,7 @@ def write_record(path: str) -> None:
         "config_fingerprint": config_fingerprint(),
         "paper": paper,
         "paper_trials": {
-            "command": "python eval.py --controller locked --trials paper",
+            "command": "python eval.py --controller locked --trials paper --mission off",
             "seeds": [int(s) for s in plan.seeds], "warmup_s": WARMUP_S, "scored_s": 60.0,
             "deck_tilt_deg": ours,
             "relative_to_paper_pct": {k: round(100.0 * (ours[k] / paper[k] - 1.0), 1) for k in paper},

@@ -48,15 +48,15 @@ for stage in $stages; do
             rm -f "$out/lander/checkpoint.npz" ;;
         paper)
             for c in $controllers; do
-                step 90 "paper_$c" python3 eval.py --controller "$c" $(weights "$c") --trials paper --json "$out/paper_$c.json"
+                step 90 "paper_$c" python3 eval.py --controller "$c" $(weights "$c") --trials paper --mission off --json "$out/paper_$c.json"
             done ;;
         trials1000)
             for c in $active; do
-                step 85 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --json "$out/trials1000_$c.json"
+                step 85 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --mission off --json "$out/trials1000_$c.json"
             done ;;
         ideal)
             for c in pid feedforward pid_ff sac; do
-                step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --json "$out/ideal1000_$c.json"
+                step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --mission off --json "$out/ideal1000_$c.json"
             done ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;
     esac

@@ -14,7 +14,9 @@ UAV's start, power-on, degradation draw and render noise). It runs in three stag
    the 2 s settle check).
 The tilt metrics cover the mission: ground truth sampled after every decision from the
 launch until the outcome is decided (2 s after touchdown for a landing), the same
-columns as the stabiliser-only window (mean deck and Nest tilt, share below 1 deg).
+columns as the stabiliser-only window (mean deck and Nest tilt, share below 1 deg),
+sampled at 10 Hz where that window samples every 50 Hz control step (the env's step is one
+decision; the waves' periods are seconds, so the means differ by sampling noise only).
 
 Why the env itself (`mission_env`: a `NestLandingEnv` with `warmup_s` = the trials'
 warm-up) rather than a second loop of its pieces: the launch and the flight are the env's

@@ -316,8 +316,8 @@ CALIBRATION_FOOTNOTE = ("platform (deck) tilt: the hull size, the pressure decay
                         "paper's deck tilts (README, Calibration), so agreement there is by construction")
 #: The line under every table of a mission: what its windows and rates are.
 MISSION_FOOTNOTE = ("mission: the tilt columns from the UAV's launch to its outcome (2 s after touchdown on a landing), "
-                    "sampled at every 10 Hz decision; Center dist and Time of the landed trials; Landed = their share of "
-                    "the finite trials [95 % Wilson interval]")
+                    "sampled at every 10 Hz decision; per sea state, Center dist and Time are means over the landed "
+                    "trials, Landed their share of the finite trials [95 % Wilson interval]")
 
 
 def format_summary_table(summary: Mapping[str, object], paper_means: Mapping[str, Mapping[str, float]]) -> str:
