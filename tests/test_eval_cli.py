@@ -621,7 +621,8 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     scripted = mission.ScriptedLander()
     assert scripted.privileged and scripted.init(n) == ()
     ids, memory = scripted.act({"truth": truth}, scripted.init(n))
-    np.testing.assert_array_equal(ids, jax.vmap(scripted_lander)(truth)) and memory == ()
+    np.testing.assert_array_equal(ids, jax.vmap(scripted_lander)(truth))
+    assert memory == ()
     render = RenderConfig()
     classical = mission.ClassicalLander(0.1, render)
     assert not getattr(classical, "privileged", False) and hash(classical) == hash(mission.ClassicalLander(0.1, render))
@@ -632,3 +633,32 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     learned = mission.MemorylessLander(lambda o: jnp.argmax(o["nav"][:, :3], axis=-1))
     assert learned.init(n) == () and learned.act(obs, ())[0].dtype == jnp.int32
 
+
+
+def test_a_learned_lander_file_runs_as_its_greedy_actor(eval_cli, tmp_path: Path) -> None:
+    """A file `agents.inference.load_lander` reads (a tiny random lander) is, for the mission, its greedy JAX actor
+    with no memory, and picks the actions the numpy-only lander picks."""
+    import jax.numpy as jnp
+
+    from agents.inference import load_lander
+    from agents.lander_inference import LanderPolicy, LanderSpec, weight_shapes
+    from nest_mjx.evaluation.mission import MemorylessLander
+
+    rng = np.random.default_rng(0)
+    weights = {k: rng.normal(0.0, 0.3, shape).astype(np.float32)
+               for k, shape in weight_shapes(LanderSpec(), 16, 32, 1, 14).items()}
+    path = tmp_path / "lander.npz"
+    LanderPolicy.from_parts(LanderSpec(), weights | {"nav_mean": np.zeros(13, np.float32),
+                                                     "nav_std": np.ones(13, np.float32)}).save(str(path))
+    loaded = load_lander(str(path))
+    lander = eval_cli.learned_lander(loaded)
+    assert isinstance(lander, MemorylessLander) and lander.init(4) == ()
+    obs = {"rgb": rng.uniform(size=(4, 64, 64, 3)), "thermal": rng.uniform(size=(4, 32, 32)),
+           "lidar": rng.uniform(0.0, 12.0, size=(4, 16, 64)), "mask": np.array([[1, 1, 1], [0, 1, 1], [1, 0, 1], [1, 1, 0]]),
+           "nav": rng.normal(size=(4, 13))}
+    obs = {k: v.astype(np.float32) for k, v in obs.items()}
+    ids, memory = lander.act({k: jnp.asarray(v) for k, v in obs.items()}, ())
+    np.testing.assert_array_equal(np.asarray(ids), loaded.act(obs))
+    assert memory == ()
+    protocol = types.SimpleNamespace(init=lambda n: (), act=lambda o, m: (None, m))
+    assert eval_cli.learned_lander(protocol) is protocol
