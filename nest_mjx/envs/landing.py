@@ -200,20 +200,24 @@ class NestLandingEnv(Env):
         sim = self.sim.settle_on_surface(self.sim.reset_one(k_sim, spectrum, sea))
         sim = sim._replace(data=self.layout.place(sim.data, jnp.asarray(PARKED), jnp.zeros(())))
         sim, memory, bad = self._control(sim, self.stabiliser[2], self.warmup_steps)
-        return self._launch(sim, memory, bad, k_launch)
+        return self.launch(sim, memory, bad, k_launch)
 
     def relaunch(self, state: State, rng: jax.Array) -> State:
         """A new landing from a fresh start on the same running sea: the vessel, the Nest and the stabiliser carry on.
 
         A training restart that costs no warm-up (`LandingAutoReset`): the start, the UAV's
         power-on, the degradation draw and the judge are new, the sea state is the one that
-        has been running. Never for a non-finite state (that needs `reset`).
+        has been running. A non-finite state stays blanked and done (a fresh one needs `reset`).
         """
         landing: LandingState = state.pipeline_state
-        return self._launch(landing.sim, landing.memory, state.info["nonfinite"], rng)
+        return self.launch(landing.sim, landing.memory, state.info["nonfinite"], rng)
 
-    def _launch(self, sim: SimState, memory: Any, bad: jax.Array, rng: jax.Array) -> State:
-        """The start drawn relative to the pad's pose now, the UAV placed and powered on, the judge started."""
+    def launch(self, sim: SimState, memory: Any, bad: jax.Array, rng: jax.Array) -> State:
+        """The episode's first state on a running simulator state and stabiliser memory: the start drawn relative to
+        the pad's pose now, the UAV placed and powered on, the degradation drawn, the judge started, the first render.
+
+        `bad`: the simulator went non-finite before (the observation is then blanked and the episode done).
+        """
         k_start, k_uav, k_draw, k_render, k_next = jax.random.split(rng, 5)
         start = sample_start(k_start, self.task, self.layout.pad_pose(sim.data)[0])
         data = self.layout.place(sim.data, start.pos, start.yaw)

@@ -6,7 +6,7 @@ UAV's start, power-on, degradation draw and render noise). It runs in three stag
 1. warm-up: `sim.reset` from still water with the trial's sensor keys and `warmup_s` of
    the stabiliser, as `trials.rollout_metrics` warms up (the UAV waits parked, held at
    rest at `envs.landing.PARKED`, motors off, unjudged, as in the env's own reset);
-2. launch: `NestLandingEnv.relaunch` on the warmed-up sea: the start drawn relative to the
+2. launch: `NestLandingEnv.launch` on the warmed-up sea: the start drawn relative to the
    pad's pose (`uav.task.sample_start`), the UAV placed and powered on, the degradation
    drawn, the judge started, the first frame rendered;
 3. flight: `NestLandingEnv.step`, one 10 Hz decision at a time, the lander choosing each
@@ -20,7 +20,7 @@ decision; the waves' periods are seconds, so the means differ by sampling noise 
 
 Why the env itself (`mission_env`: a `NestLandingEnv` with `warmup_s` = the trials'
 warm-up) rather than a second loop of its pieces: the launch and the flight are the env's
-own `relaunch` and `step`, the ones a lander trains on, so the judge, the sensors, the
+own `launch` and `step`, the ones a lander trains on, so the judge, the sensors, the
 degradations and the action mapping are one code path for training and evaluation, and a
 change to the env reaches both. Only the env's `reset` is not used: it draws a sea from a
 band and settles the hull on it, where a trial's sea is the plan's and its warm-up the
@@ -55,7 +55,7 @@ from brax.envs.base import State
 
 from nest_mjx.control.landers import scripted_lander, sensor_lander, sensor_lander_init
 from nest_mjx.control.stabilisers import Stabiliser, observe
-from nest_mjx.envs.landing import PARKED, LandingState, NestLandingEnv
+from nest_mjx.envs.landing import PARKED, NestLandingEnv
 from nest_mjx.evaluation.report import WARMUP_S
 from nest_mjx.evaluation.trials import CPU_CHUNK, SENSOR_STREAM, sea_states
 from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, RenderSuite
@@ -198,13 +198,10 @@ def warm_up(env: NestLandingEnv, sea) -> tuple[SimState, Any, jax.Array]:
 
 @functools.partial(jax.jit, static_argnames=("env",))
 def launch(env: NestLandingEnv, sim: SimState, memory: Any, bad: jax.Array, sea) -> State:
-    """Every trial's launch on its warmed-up sea (`NestLandingEnv.relaunch`: start, power-on, degradation draw, judge,
+    """Every trial's launch on its warmed-up sea (`NestLandingEnv.launch`: start, power-on, degradation draw, judge,
     first render), keyed by its sea key folded with `MISSION_STREAM`."""
     keys = jax.vmap(lambda k: jax.random.fold_in(k, MISSION_STREAM))(sea.key)
-    zero = jnp.zeros(bad.shape, jnp.float32)
-    warmed = State(pipeline_state=LandingState(sim, memory, None), obs={}, reward=zero, done=zero, metrics={},
-                   info={"nonfinite": bad})
-    return jax.vmap(env.relaunch)(warmed, keys)
+    return jax.vmap(env.launch)(sim, memory, bad, keys)
 
 
 def _record_init(state: State) -> dict[str, jax.Array]:
