@@ -1,4 +1,5 @@
-"""Pure-JAX agents: networks, Adam, replay buffer, SAC, export and numpy inference.
+"""Pure-JAX agents: the SAC stabiliser, the PPO lander (a multimodal Transformer), Adam, checkpoints, export and
+numpy inference.
 
 This file imports nothing, so that `agents.inference` (numpy only) loads without JAX.
 """
