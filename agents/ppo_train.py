@@ -34,7 +34,8 @@ from brax.envs.base import Env, State
 
 from agents import normalizer
 from agents.adam import AdamState, adam_init, adam_update
-from agents.fusion import fusion_init, heads, latent, privileged_features
+from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
+from agents.lander_inference import lander_logits
 from agents.ppo import Batch, PPOConfig, gae, ppo_loss
 
 Array = jax.Array
@@ -231,4 +232,27 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
     return init_fn, jax.jit(epoch, donate_argnums=0)
 
 
-__all__ = ["LoopState", "PPOTrainConfig", "make_train"]
+def make_greedy_distance(env: Env, config: PPOTrainConfig, horizon: int) -> Callable[[LoopState, Array], Array]:
+    """A jitted check of a loop state's greedy lander: the mean distance to the pad (`metrics["distance"]`) after
+    `horizon` decisions from `env.reset(keys)` (env: the single env, vmapped here; a decided env stays put)."""
+    spec = config.ppo.fusion.spec
+
+    @jax.jit
+    def distance(ls: LoopState, keys: Array) -> Array:
+        weights = encoder_weights(ls.params, ls.nav_norm.mean, normalizer.std(ls.nav_norm))
+
+        def one(state: State, _: None) -> tuple[State, None]:
+            with jax.default_matmul_precision("highest"):
+                action = jnp.argmax(lander_logits(weights, state.obs, spec, jnp), axis=-1)
+            moved = jax.vmap(env.step)(state, action)
+            keep = state.done > 0
+            return jax.tree.map(lambda old, new: jnp.where(keep.reshape(keep.shape + (1,) * (new.ndim - 1)), old, new),
+                                state, moved), None
+
+        state, _ = jax.lax.scan(one, jax.vmap(env.reset)(keys), None, length=horizon)
+        return jnp.mean(state.metrics["distance"])
+
+    return distance
+
+
+__all__ = ["LoopState", "PPOTrainConfig", "make_greedy_distance", "make_train"]

@@ -24,7 +24,7 @@ from agents.fusion import FusionConfig, fusion_init, heads, latent
 from agents.jax_policy import lander_actor
 from agents.lander_inference import MODALITIES, LanderPolicy
 from agents.ppo import PPOConfig, gae
-from agents.ppo_train import PPOTrainConfig, make_train
+from agents.ppo_train import PPOTrainConfig, make_greedy_distance, make_train
 from nest_mjx.control.landers import ACTIONS
 from nest_mjx.envs.autoreset import LandingAutoReset
 from nest_mjx.envs.landing import NestLandingEnv
@@ -133,27 +133,7 @@ def trainer():
     config = PPOTrainConfig(num_envs=ENVS, rollout_steps=16, total_env_steps=ENVS * 16 * EPOCHS, seed=0,
                             ppo=PPOConfig(minibatches=4, imitation_floor=1.0))  # train.py's CPU-sized setting
     init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
-
-    @jax.jit
-    def greedy_distance(policy_params: dict, keys: jax.Array) -> jax.Array:
-        """Mean distance to the standing point over the pad after HORIZON greedy decisions (a decided env stays put)."""
-        from agents.lander_inference import lander_logits
-
-        def one(state, _):
-            action = jnp.argmax(lander_logits(policy_params, state.obs, CONFIG.spec, jnp), axis=-1)
-            moved = jax.vmap(base.step)(state, action)
-            keep = state.done > 0
-            return jax.tree.map(lambda old, new: jnp.where(keep.reshape(keep.shape + (1,) * (new.ndim - 1)), old, new),
-                                state, moved), None
-
-        state, _ = jax.lax.scan(one, jax.vmap(base.reset)(keys), None, length=HORIZON)
-        return jnp.mean(state.metrics["distance"])
-
-    return config, init_fn, epoch_fn, greedy_distance
-
-
-def _weights(state) -> dict:
-    return {k: jnp.asarray(v) for k, v in lander_policy(state.params, state.nav_norm, CONFIG).params.items()}
+    return config, init_fn, epoch_fn, make_greedy_distance(base, config, HORIZON)
 
 
 @pytest.mark.slow
@@ -161,10 +141,10 @@ def test_a_short_cpu_training_brings_the_lander_closer_to_the_pad(trainer) -> No
     config, init_fn, epoch_fn, greedy_distance = trainer
     keys = jax.random.split(jax.random.PRNGKey(2024), 8)
     state = init_fn()
-    untrained = float(greedy_distance(_weights(state), keys))
+    untrained = float(greedy_distance(state, keys))
     for _ in range(EPOCHS):
         state, metrics = epoch_fn(state)
-    trained = float(greedy_distance(_weights(state), keys))
+    trained = float(greedy_distance(state, keys))
     assert int(metrics["nonfinite_total"]) == 0
     assert float(metrics["teacher_loss"]) < 2.2  # from ln 14 = 2.64, uniform over the actions
     assert trained <= 0.7 * untrained, (untrained, trained)  # measured: 5.02 m -> 2.13 m
