@@ -19,7 +19,7 @@ import jax.numpy as jnp
 
 from agents.networks import ACTIVATIONS
 from agents.inference import Policy
-from agents.lander_inference import LanderPolicy, lander_logits
+from agents.lander_inference import LanderPolicy, LanderSpec, lander_logits
 
 
 class PolicyParams(NamedTuple):
@@ -61,15 +61,16 @@ def apply_policy(params: PolicyParams, obs: jax.Array, activation: str) -> jax.A
     return params.action_low + (unit + 1.0) * 0.5 * (params.action_high - params.action_low)
 
 
+def lander_action(params: Mapping[str, jax.Array], obs: Mapping[str, jax.Array], spec: LanderSpec) -> jax.Array:
+    """The greedy action ids (...) of a lander file's weights (as jax arrays) for (batched) observations, full float32."""
+    with jax.default_matmul_precision("highest"):
+        return jnp.argmax(lander_logits(params, obs, spec, jnp), axis=-1).astype(jnp.int32)
+
+
 def lander_actor(lander: LanderPolicy) -> Callable[[Mapping[str, jax.Array]], jax.Array]:
     """The lander file's greedy action ids (...) for (batched) `nest_landing` observations, jittable, full float32."""
     params = {k: jnp.asarray(v) for k, v in lander.params.items()}
-
-    def act(obs: Mapping[str, jax.Array]) -> jax.Array:
-        with jax.default_matmul_precision("highest"):
-            return jnp.argmax(lander_logits(params, obs, lander.spec, jnp), axis=-1).astype(jnp.int32)
-
-    return act
+    return lambda obs: lander_action(params, obs, lander.spec)
 
 
-__all__ = ["PolicyParams", "apply_policy", "lander_actor", "policy_params"]
+__all__ = ["PolicyParams", "apply_policy", "lander_action", "lander_actor", "policy_params"]

@@ -35,7 +35,8 @@ from brax.envs.base import Env, State
 from agents import normalizer
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
-from agents.lander_inference import lander_logits
+from agents.jax_policy import lander_action
+from agents.lander_inference import LanderSpec
 from agents.ppo import Batch, PPOConfig, gae, ppo_loss
 
 Array = jax.Array
@@ -232,27 +233,26 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
     return init_fn, jax.jit(epoch, donate_argnums=0)
 
 
-def make_greedy_distance(env: Env, config: PPOTrainConfig, horizon: int) -> Callable[[LoopState, Array], Array]:
-    """A jitted check of a loop state's greedy lander: the mean distance to the pad (`metrics["distance"]`) after
-    `horizon` decisions from `env.reset(keys)` (env: the single env, vmapped here; a decided env stays put)."""
-    spec = config.ppo.fusion.spec
+def lander_weights(ls: LoopState) -> dict[str, Array]:
+    """The weights the lander's file would hold after this loop state (encoder, policy head, nav normaliser)."""
+    return encoder_weights(ls.params, ls.nav_norm.mean, normalizer.std(ls.nav_norm))
+
+
+def make_greedy_flight(env: Env, spec: LanderSpec, horizon: int) -> Callable[[dict, Array], State]:
+    """A jitted flight of a lander's weights, greedy, for `horizon` decisions from `env.reset(keys)` (env: the single
+    env, vmapped here): the final batched state, a decided env kept as it ended."""
 
     @jax.jit
-    def distance(ls: LoopState, keys: Array) -> Array:
-        weights = encoder_weights(ls.params, ls.nav_norm.mean, normalizer.std(ls.nav_norm))
-
+    def fly(weights: dict, keys: Array) -> State:
         def one(state: State, _: None) -> tuple[State, None]:
-            with jax.default_matmul_precision("highest"):
-                action = jnp.argmax(lander_logits(weights, state.obs, spec, jnp), axis=-1)
-            moved = jax.vmap(env.step)(state, action)
+            moved = jax.vmap(env.step)(state, lander_action(weights, state.obs, spec))
             keep = state.done > 0
             return jax.tree.map(lambda old, new: jnp.where(keep.reshape(keep.shape + (1,) * (new.ndim - 1)), old, new),
                                 state, moved), None
 
-        state, _ = jax.lax.scan(one, jax.vmap(env.reset)(keys), None, length=horizon)
-        return jnp.mean(state.metrics["distance"])
+        return jax.lax.scan(one, jax.vmap(env.reset)(keys), None, length=horizon)[0]
 
-    return distance
+    return fly
 
 
-__all__ = ["LoopState", "PPOTrainConfig", "make_greedy_distance", "make_train"]
+__all__ = ["LoopState", "PPOTrainConfig", "lander_weights", "make_greedy_flight", "make_train"]

@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import jax  # noqa: E402
 
 from agents.ppo import PPOConfig  # noqa: E402
-from agents.ppo_train import PPOTrainConfig, make_greedy_distance, make_train  # noqa: E402
+from agents.ppo_train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train  # noqa: E402
 from nest_mjx.envs.autoreset import LandingAutoReset  # noqa: E402
 from nest_mjx.envs.landing import NestLandingEnv  # noqa: E402
 from nest_mjx.uav.task import LandingTask  # noqa: E402
@@ -39,7 +39,8 @@ def run(floor: float, epochs: int) -> dict:
     config = PPOTrainConfig(num_envs=ENVS, rollout_steps=ROLLOUT, total_env_steps=steps, seed=0,
                             ppo=PPOConfig(minibatches=4, imitation_steps=steps, imitation_floor=floor))
     init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
-    distance = make_greedy_distance(base, config, HORIZON)
+    fly = make_greedy_flight(base, config.ppo.fusion.spec, HORIZON)
+    distance = lambda state, keys: fly(lander_weights(state), keys).metrics["distance"].mean()  # noqa: E731
     keys = jax.random.split(jax.random.PRNGKey(2024), 8)
     start = time.perf_counter()
     state = init_fn()

@@ -24,7 +24,7 @@ from agents.fusion import FusionConfig, fusion_init, heads, latent
 from agents.jax_policy import lander_actor
 from agents.lander_inference import MODALITIES, LanderPolicy
 from agents.ppo import PPOConfig, gae
-from agents.ppo_train import PPOTrainConfig, make_greedy_distance, make_train
+from agents.ppo_train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train
 from nest_mjx.control.landers import ACTIONS
 from nest_mjx.envs.autoreset import LandingAutoReset
 from nest_mjx.envs.landing import NestLandingEnv
@@ -133,7 +133,8 @@ def trainer():
     config = PPOTrainConfig(num_envs=ENVS, rollout_steps=16, total_env_steps=ENVS * 16 * EPOCHS, seed=0,
                             ppo=PPOConfig(minibatches=4, imitation_floor=1.0))  # train.py's CPU-sized setting
     init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
-    return config, init_fn, epoch_fn, make_greedy_distance(base, config, HORIZON)
+    fly = make_greedy_flight(base, CONFIG.spec, HORIZON)
+    return config, init_fn, epoch_fn, lambda state, keys: jnp.mean(fly(lander_weights(state), keys).metrics["distance"])
 
 
 @pytest.mark.slow
