@@ -10,7 +10,8 @@ logged; `--resume DIR` continues it exactly, row for row and bit for bit, also a
 which loses at most the time since the last checkpoint), policy.npz (the
 exported policy, numpy-only inference: the stabiliser's actor or the lander's Transformer), and
 learning_curve.png (against wall time: the stabiliser's efficacy; the lander's landing success,
-centre distance and mission time; redrawn at every checkpoint and at the end; matplotlib is a main dependency; a run that cannot import it
+centre distance, mission time, final distance to the pad and teacher agreement; redrawn at every checkpoint
+and at the end; matplotlib is a main dependency; a run that cannot import it
 says it skipped the figure, and why). A tqdm bar on stderr counts the epochs with an ETA where
 stderr is a terminal (`--quiet`: never); stdout and log.txt carry one line per epoch. It sizes
 itself to the machine: thousands of envs on a GPU, a small batch that finishes in minutes on a CPU.
@@ -175,7 +176,8 @@ def lander_recipe(settings: dict) -> Recipe:
                   lambda state: lander_policy(state.params, state.nav_norm, config.ppo.fusion),
                   ("landed_pct", "landed"),
                   (("landed_pct", "landed (%)"), ("center_distance_m", "centre distance (m)"),
-                   ("mission_time_s", "mission time (s)")))
+                   ("mission_time_s", "mission time (s)"), ("final_distance_m", "final distance to the pad (m)"),
+                   ("teacher_agreement", "agrees with the teacher")))
 
 
 RECIPES = {"stabiliser": stabiliser_recipe, "lander": lander_recipe}
@@ -357,7 +359,7 @@ def _plot(rows: list[dict], folder: str, curve: tuple[tuple[str, str], ...] = ST
         return f"learning_curve.png skipped: matplotlib cannot be imported ({err}); pip install matplotlib"
     fig, axes = plt.subplots(len(curve), 1, figsize=(6, 1.5 + 2.5 * len(curve)), sharex=True, squeeze=False)
     for ax, (column, label) in zip(axes[:, 0], curve):
-        ax.plot([r["wall_s"] for r in rows], [r[column] for r in rows], marker="." if len(rows) < 50 else None)
+        ax.plot([r["wall_s"] for r in rows], [r[column] for r in rows], marker=".")  # sparse: epochs without an ending
         ax.set_ylabel(label)
     axes[-1, 0].set_xlabel("wall time (s)")
     axes[0, 0].set_title(title)
