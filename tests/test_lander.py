@@ -5,12 +5,17 @@ below 256 envs) on `nest_landing` at CPU size and
 asks that the greedy policy's distance to the pad after `HORIZON` decisions, from the same fixed starts, falls by at
 least 30 % against the untrained policy. CPU-sized, and honest about it: the stabiliser is `locked` (the cheapest to
 compile), no warm-up, and the start box is tests/test_landing_env.py's `SHORT` (1-1.5 m out, 4.5-5 m up); every other
-number of the task is v1's. One trainer is built per module and shared with the exact-resume test.
+number of the task is v1's. It runs bench/lander_teacher.py in a child process (cheap compile flags).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -24,14 +29,15 @@ from agents.fusion import FusionConfig, fusion_init, heads, latent
 from agents.jax_policy import lander_actor
 from agents.lander_inference import MODALITIES, LanderPolicy
 from agents.ppo import PPOConfig, gae
-from agents.ppo_train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train
+from agents.ppo_train import PPOTrainConfig, make_train
 from nest_mjx.control.landers import ACTIONS
 from nest_mjx.envs.autoreset import LandingAutoReset
 from nest_mjx.envs.landing import NestLandingEnv
 from nest_mjx.uav.task import LandingTask
 
+ROOT = Path(__file__).resolve().parent.parent
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
-ENVS, EPOCHS, HORIZON = 8, 24, 40  # 24 epochs of 8 x 16 decisions; the greedy check flies 4 s
+EPOCHS = 24  # of 8 envs x 16 decisions (bench/lander_teacher.py); its greedy check flies 4 s
 CONFIG = FusionConfig()
 
 
@@ -126,40 +132,37 @@ def test_gae_is_the_discounted_sum_of_td_errors_within_episodes() -> None:
     np.testing.assert_allclose(np.asarray(target), expected + value, atol=1e-5)
 
 
-@pytest.fixture(scope="module")
-def trainer():
-    """The CPU-sized lander trainer on the short task, its untrained state and a greedy distance check."""
+CHEAP_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"  # as test_eval_mission
+
+
+@pytest.mark.slow
+def test_a_short_cpu_training_brings_the_lander_closer_to_the_pad(tmp_path) -> None:
+    """bench/lander_teacher.py at train.py's CPU-sized setting (the teacher's weight held at 1), in a child process
+    with XLA's cheap compile (the env's compile, not the training, is most of the time on a CPU)."""
+    out = tmp_path / "teacher.json"
+    env = os.environ | {"XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {CHEAP_COMPILE}".strip(),
+                        "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.run([sys.executable, "bench/lander_teacher.py", "--floors", "1", "--epochs", str(EPOCHS),
+                           "--json", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=1200, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (row,) = json.loads(out.read_text())["rows"]
+    assert row["teacher_loss"] < 2.2  # from ln 14 = 2.64, uniform over the actions
+    assert row["trained_m"] <= 0.7 * row["untrained_m"], row  # measured: 5.02 m -> 2.13 m
+
+
+def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) -> None:
+    """Every leaf of the PPO loop state (the env's batched state among them: a resumed run continues from the very
+    episodes it left), from random values of the real shapes; the epoch is a pure function of it."""
     base = NestLandingEnv(sea="calm", stabiliser="locked", task=SHORT, warmup_s=0.0, suite="degraded")
-    config = PPOTrainConfig(num_envs=ENVS, rollout_steps=16, total_env_steps=ENVS * 16 * EPOCHS, seed=0,
-                            ppo=PPOConfig(minibatches=4, imitation_floor=1.0))  # train.py's CPU-sized setting
-    init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
-    fly = make_greedy_flight(base, CONFIG.spec, HORIZON)
-    return config, init_fn, epoch_fn, lambda state, keys: jnp.mean(fly(lander_weights(state), keys).metrics["distance"])
-
-
-@pytest.mark.slow
-def test_a_short_cpu_training_brings_the_lander_closer_to_the_pad(trainer) -> None:
-    config, init_fn, epoch_fn, greedy_distance = trainer
-    keys = jax.random.split(jax.random.PRNGKey(2024), 8)
-    state = init_fn()
-    untrained = float(greedy_distance(state, keys))
-    for _ in range(EPOCHS):
-        state, metrics = epoch_fn(state)
-    trained = float(greedy_distance(state, keys))
-    assert int(metrics["nonfinite_total"]) == 0
-    assert float(metrics["teacher_loss"]) < 2.2  # from ln 14 = 2.64, uniform over the actions
-    assert trained <= 0.7 * untrained, (untrained, trained)  # measured: 5.02 m -> 2.13 m
-
-
-@pytest.mark.slow
-def test_a_lander_checkpoint_resumes_bit_for_bit(trainer, tmp_path) -> None:
-    config, init_fn, epoch_fn, _ = trainer
-    state, _ = epoch_fn(init_fn())
+    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8, ppo=PPOConfig(minibatches=1))
+    init_fn, _ = make_train(LandingAutoReset(base), config)
+    template = jax.eval_shape(init_fn, jax.random.PRNGKey(0))
+    rng = np.random.default_rng(5)
+    state = jax.tree.map(lambda s: jnp.asarray((rng.normal(size=s.shape) * 3).astype(s.dtype)), template)
     path = str(tmp_path / "checkpoint.npz")
     save_checkpoint(path, state, {"rows": [1]})
-    resumed, extra = load_checkpoint(path, init_fn(jax.random.PRNGKey(7)))
-    assert extra == {"rows": [1]}
-    after, _ = epoch_fn(state)
-    again, _ = epoch_fn(resumed)
-    for a, b in zip(jax.tree.leaves(after), jax.tree.leaves(again)):
+    resumed, extra = load_checkpoint(path, template)
+    assert extra == {"rows": [1]} and len(jax.tree.leaves(state)) > 100
+    for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(resumed)):
+        assert a.dtype == b.dtype
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
