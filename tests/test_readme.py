@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 FENCE = re.compile(r"^(?P<indent>[ \t]*)```(?P<info>[^\n`]*)\n(?P<body>.*?)^(?P=indent)```[ \t]*$", re.M | re.S)
-READ_FROM_THE_CLONE = ("weights",)  # what the snippets open by relative path
+READ_FROM_THE_CLONE = ("weights", "bench")  # what the snippets open by relative path
 
 
 def python_blocks(text: str) -> list[tuple[int, str]]:
