@@ -16,8 +16,7 @@ from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
 from nest_mjx.sensors.suite import SensorSuite
 from nest_mjx.sim.nest_attitude import platform_rp_through_hull
 from nest_mjx.sim.simulator import SimConfig, SimState, Simulator, locked_command
-from nest_mjx.control.stabilisers import baseline
-from nest_mjx.evaluation.trials import rollout_metrics_jit, sea_states
+from nest_mjx.evaluation.trials import sea_states
 from nest_mjx.vessel.mjcf import VesselConfig
 
 NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
@@ -26,23 +25,35 @@ UNDAMPED = SimConfig(low_level=NO_HOLD, damping=DampingParams(linear=(0.0,) * 6,
 
 
 def _still_water(sim: Simulator, poses: list[tuple[np.ndarray, np.ndarray]]) -> SimState:
-    """Envs on flat water with no wind (wave amplitudes zeroed), hulls placed at the given poses."""
-    state = sim.reset(jax.random.PRNGKey(0), sea_states(np.full(len(poses), 1e-3), np.zeros(len(poses)), np.arange(len(poses))))
-    state = state._replace(spectrum=jax.tree.map(jnp.zeros_like, state.spectrum)._replace(tile=state.spectrum.tile))
-    envs = [sim.place_hull(jax.tree.map(lambda x: x[i], state), jnp.asarray(p, jnp.float32), jnp.asarray(q, jnp.float32)) for i, (p, q) in enumerate(poses)]
-    return jax.tree.map(lambda *xs: jnp.stack(xs), *envs)
+    """Envs on flat water with no wind (wave amplitudes zeroed), hulls placed at the given poses (compiled: op by op
+    it takes twice as long)."""
+
+    def build() -> SimState:
+        sea = sea_states(np.full(len(poses), 1e-3), np.zeros(len(poses)), np.arange(len(poses)))
+        state = sim.reset(jax.random.PRNGKey(0), sea)
+        state = state._replace(spectrum=jax.tree.map(jnp.zeros_like, state.spectrum)._replace(tile=state.spectrum.tile))
+        envs = [sim.place_hull(jax.tree.map(lambda x: x[i], state), jnp.asarray(p, jnp.float32), jnp.asarray(q, jnp.float32))
+                for i, (p, q) in enumerate(poses)]
+        return jax.tree.map(lambda *xs: jnp.stack(xs), *envs)
+
+    return jax.jit(build)()
+
+
+def _locked_scan(sim: Simulator, state: SimState, steps: int, record) -> tuple[SimState, object]:
+    """Locked Nest for `steps` control steps; returns the final state and `record(state)` after every step."""
+    batch = state.time.shape[0]
+    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), locked_command())
+
+    def body(s: SimState, _: None) -> tuple[SimState, object]:
+        s = sim.step(s, command)
+        return s, record(s)
+
+    return jax.jit(lambda s: jax.lax.scan(body, s, None, length=steps))(state)
 
 
 def _locked_rollout(sim: Simulator, state: SimState, steps: int) -> tuple[SimState, jax.Array]:
     """Locked Nest for `steps` control steps; returns the final state and the hull qpos trace."""
-    batch = state.time.shape[0]
-    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), locked_command())
-
-    def body(s: SimState, _: None) -> tuple[SimState, jax.Array]:
-        s = sim.step(s, command)
-        return s, s.data.qpos[:, :7]
-
-    return jax.jit(lambda s: jax.lax.scan(body, s, None, length=steps))(state)
+    return _locked_scan(sim, state, steps, lambda s: s.data.qpos[:, :7])
 
 
 @pytest.fixture(scope="module")
@@ -56,20 +67,36 @@ def design_height(still: Simulator) -> float:
     return -hydrostatic_properties(still.config.vessel.hull, vertices, faces).waterline_z
 
 
+STILL_CHUNK = 10  # control steps per call of the still-water runs' one compiled scan
+
+
 @pytest.fixture(scope="module")
-def still_water_run(still: Simulator, design_height: float):
-    """10 s in flat water: dropped 5 cm high, released at equilibrium, heeled 10 deg."""
+def still_chunk(still: Simulator):
+    """STILL_CHUNK locked control steps of three still-water envs, compiled once: (state, (hull qpos, non-finite flags))."""
+    return jax.jit(lambda s: _locked_scan(still, s, STILL_CHUNK, lambda s: (s.data.qpos[:, :7], s.nonfinite)))
+
+
+@pytest.fixture(scope="module")
+def still_water_run(still: Simulator, still_chunk, design_height: float):
+    """10 s in flat water: dropped 5 cm high, released at equilibrium, heeled 10 deg.
+    Returns the first state, the final state, the hull qpos trace and the per-step non-finite flags."""
     level = quat_from_rpy(0.0, 0.0, 0.0)
     poses = [
         (np.array([0.0, 0.0, design_height + 0.05]), level),
         (np.array([0.0, 0.0, design_height]), level),
         (np.array([0.0, 0.0, design_height]), quat_from_rpy(np.deg2rad(10.0), np.deg2rad(3.0), 0.0)),
     ]
-    return _locked_rollout(still, _still_water(still, poses), steps=500)
+    first = final = _still_water(still, poses)
+    records = []
+    for _ in range(500 // STILL_CHUNK):
+        final, record = still_chunk(final)
+        records.append(record)
+    trace, nonfinite = (jnp.concatenate(xs) for xs in zip(*records))
+    return first, final, trace, np.asarray(nonfinite)
 
 
 def test_vessel_floats_at_archimedes_draft(still_water_run, design_height: float) -> None:
-    final, _ = still_water_run
+    _, final, _, _ = still_water_run
     hull = VesselConfig().hull
     draft = hydrostatic_properties(hull, *hull_mesh(hull)).draft
     # CoM height above still water after settling from a 5 cm drop, vs the Archimedes prediction.
@@ -77,13 +104,13 @@ def test_vessel_floats_at_archimedes_draft(still_water_run, design_height: float
 
 
 def test_vessel_at_rest_stays_at_rest(still_water_run) -> None:
-    _, trace = still_water_run
+    _, _, trace, _ = still_water_run
     drift = np.linalg.norm(np.asarray(trace[:, 1, :3] - trace[0, 1, :3]), axis=-1)
     assert drift.max() < 0.01
 
 
 def test_heeled_hull_is_righted(still_water_run) -> None:
-    _, trace = still_water_run
+    _, _, trace, _ = still_water_run
     rpy = np.degrees(np.asarray(jax.vmap(rpy_from_quat)(trace[:, 2, 3:7])))
     assert abs(rpy[0, 0]) > 8.0
     assert np.abs(rpy[-50:, :2]).max() < 0.3  # upright after 10 s
@@ -99,17 +126,29 @@ def test_undamped_free_roll_does_not_gain_energy(design_height: float) -> None:
     assert last <= 1.02 * first  # energy never grows (a lagged restoring force would pump it)
 
 
+def _rough_seas():
+    """Four rough seas (6 m/s from 0, 30, 60, 90 deg) for the default-settings runs."""
+    return sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), 10 + np.arange(4))
+
+
+DECK_WARMUP, DECK_SCORED = 500, 1000  # the deck-tilt convergence window: 10 s warm-up, then 20 s
+
+
+def _mean_deck_tilt_deg(deck: np.ndarray) -> float:
+    """Mean locked-deck tilt (deg) over the four seas and the convergence window of a per-step (T, 4) trace (rad)."""
+    return float(np.degrees(np.mean(deck[DECK_WARMUP : DECK_WARMUP + DECK_SCORED])))
+
+
 def _locked_deck_tilt(config: SimConfig) -> float:
-    """Mean locked-deck tilt (deg) over four rough seas, 10 s warm-up then 20 s."""
+    """`_mean_deck_tilt_deg` of a locked run of `config` in the rough seas, from the rough run's power-on."""
     sim = Simulator(config)
-    stabiliser, params, memory = baseline("locked", sim)
-    sea = sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), np.arange(4))
-    out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, 500, 1000)
-    return float(np.degrees(np.mean(out["mean_deck_tilt"])))
+    state = jax.jit(sim.reset)(jax.random.PRNGKey(3), _rough_seas())
+    _, deck = _locked_scan(sim, state, DECK_WARMUP + DECK_SCORED, lambda s: jax.vmap(sim.tilts)(s)[0])
+    return _mean_deck_tilt_deg(np.asarray(deck))
 
 
-def test_deck_tilt_converged_in_time_step_and_mesh() -> None:
-    base = _locked_deck_tilt(SimConfig())
+def test_deck_tilt_converged_in_time_step_and_mesh(rough_run) -> None:
+    base = _mean_deck_tilt_deg(rough_run[3])  # the default settings: the rough run's own deck
     half_dt = _locked_deck_tilt(SimConfig(vessel=VesselConfig(timestep=0.0025)))
     fine_mesh = _locked_deck_tilt(SimConfig(vessel=VesselConfig(hull_mesh_refine=2)))
     assert abs(half_dt - base) < 0.05 * base
@@ -118,10 +157,9 @@ def test_deck_tilt_converged_in_time_step_and_mesh() -> None:
 
 @pytest.fixture(scope="module")
 def rough_run():
-    """40 s of the default simulator in four rough seas: attitude estimate vs truth, position."""
+    """40 s of the default simulator in four rough seas: attitude estimate vs truth, position, deck tilt."""
     sim = Simulator()
-    state = sim.reset(jax.random.PRNGKey(3), sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), 10 + np.arange(4)))
-    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (4,) + x.shape), locked_command())
+    state = jax.jit(sim.reset)(jax.random.PRNGKey(3), _rough_seas())
 
     def plate_errors(s: SimState) -> jax.Array:
         """Plate roll/pitch error of: its own filter, the fused reading, the through-hull path on the true hull."""
@@ -131,41 +169,41 @@ def rough_run():
         exact = platform_rp_through_hull(true_hull, s.readings.encoder_rph, sim.config.vessel.nest)
         return jnp.stack([own, s.readings.platform_rp, exact]) - truth
 
-    def body(s: SimState, _: None):
-        s = sim.step(s, command)
+    def record(s: SimState):
         truth = jax.vmap(rpy_from_quat)(s.data.qpos[:, 3:7])[:, :2]
-        return s, (s.readings.vessel_rp - truth, jax.vmap(plate_errors)(s), s.data.qpos[:, :2])
+        return s.readings.vessel_rp - truth, jax.vmap(plate_errors)(s), s.data.qpos[:, :2], jax.vmap(sim.tilts)(s)[0]
 
-    _, (error, plate, xy) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=2000))(state)
-    return np.degrees(np.asarray(error)), np.degrees(np.asarray(plate)), np.asarray(xy)
+    _, (error, plate, xy, deck) = _locked_scan(sim, state, 2000, record)
+    return np.degrees(np.asarray(error)), np.degrees(np.asarray(plate)), np.asarray(xy), np.asarray(deck)
 
 
 def test_vessel_attitude_filter_error_in_rough_sea(rough_run) -> None:
-    error, _, _ = rough_run
+    error = rough_run[0]
     rms = np.sqrt(np.mean(error[250:] ** 2, axis=(0, 1)))  # per axis, after 5 s
     assert np.all(rms < 0.5)  # the documented size (nest_mjx.sensors.suite)
 
 
 def test_plate_attitude_through_the_hull_beats_the_plate_filter_alone(rough_run) -> None:
     """The encoder path is exact on the true hull; blended in (the shipped weight), it lowers the plate's estimate error."""
-    _, plate, _ = rough_run
+    plate = rough_run[1]
     assert np.abs(plate[:, :, 2]).max() < 2e-3  # forward kinematics composed with the hull: the true plate attitude
     own, fused = (np.sqrt(np.mean(plate[1000:, :, i] ** 2)) for i in (0, 1))  # after 20 s: both filters aligned
     assert SensorSuite().encoder_weight > 0.0 and fused < 0.95 * own
 
 
 def test_position_hold_keeps_vessel_near_station(rough_run) -> None:
-    _, _, xy = rough_run
+    xy = rough_run[2]
     assert np.linalg.norm(xy, axis=-1).max() < 3.0  # GPS drift is ~1 m per axis
 
 
-def test_nonfinite_physics_is_flagged_per_env() -> None:
-    sim = Simulator()
-    state = sim.reset(jax.random.PRNGKey(0), sea_states(np.array([4.0, 4.0]), np.zeros(2), np.arange(2)))
-    state = state._replace(data=state.data.replace(qvel=state.data.qvel.at[1, 0].set(jnp.nan)))
-    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (2,) + x.shape), locked_command())
-    flags = np.asarray(jax.jit(sim.step)(state, command).nonfinite)
-    assert flags.tolist() == [False, True]
+def test_nonfinite_physics_is_flagged_per_env(still_water_run, still_chunk) -> None:
+    """The still-water envs, env 1 made NaN before the first step (the run's compiled steps): flagged from that step on,
+    the finite envs beside it never, here or in the still-water run itself."""
+    first, _, _, finite_run = still_water_run
+    state = first._replace(data=first.data.replace(qvel=first.data.qvel.at[1, 0].set(jnp.nan)))
+    _, (_, nonfinite) = still_chunk(state)
+    assert np.asarray(nonfinite).tolist() == [[False, True, False]] * STILL_CHUNK
+    assert not finite_run.any()
 
 
 def test_config_rejects_control_step_off_the_physics_grid() -> None:
