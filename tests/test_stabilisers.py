@@ -1,8 +1,8 @@
 """Stabilisers: every active one beats the locked platform in every sea state, and the shipped SAC policy and pid_ff
-beat the tuned pid in rough seas.
+beat the tuned pid in rough seas; pid_ff halves the locked Nest's tilt on two rough tuning seas.
 
-One compiled rollout runs all five controllers side by side (a per-env switch, `_switch`), so the module costs one
-compilation. Against the tuned baselines (BENCHMARKS.md): rough Nest tilt pid 0.68, pid_ff 0.36, SAC 0.36 deg on
+One compiled rollout runs all five controllers side by side (a per-env switch, `_switch`), and the tuning seas
+under locked and pid_ff in the same batch, so the module costs one compilation. Against the tuned baselines (BENCHMARKS.md): rough Nest tilt pid 0.68, pid_ff 0.36, SAC 0.36 deg on
 the paper's trials (CPU, power-on sensors, 40 s warm-up), SAC 0.38 against pid 0.67 over 1000 trials (H100). On
 this module's short trials (12 s from power-on unscored, 8 s scored) the rough-sea ratio to pid measured 0.6
 (CPU); the test asks for < 0.8 x pid, a margin noise does not cross and that a broken feedforward sign, a policy
@@ -32,6 +32,10 @@ DIRECTIONS = np.tile([0.0, 67.5], 3)
 SEEDS = 100 + np.arange(6)
 WARMUP_S, SCORED_S = 12.0, 8.0
 CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")
+# Two rough seas of bench/tune_baselines.py's (never the evaluation's), each once under locked and once under pid_ff,
+# in the same rollout (test_pid_ff_beats_locked_in_a_rough_sea).
+TUNING_WINDS, TUNING_DIRECTIONS, TUNING_SEEDS = np.full(2, 6.0), np.array([105.0, 285.0]), 10**6 + np.array([18, 22])
+TUNING_CONTROLLERS = ("locked", "pid_ff")
 
 
 def _switch(sim):
@@ -58,18 +62,22 @@ def _switch(sim):
 
 @pytest.fixture(scope="module")
 def results() -> dict[str, dict[str, np.ndarray]]:
+    """Per controller, its mean deck and Nest tilts (deg) over the seas; under "tuning", the tuning seas' by controller.
+    Every controller on the seas and the tuning seas under locked and pid_ff: one batch, one compilation."""
     sim = default_simulator()
-    n = len(SEEDS)
-    which = jnp.repeat(jnp.arange(len(CONTROLLERS)), n)
-    sea = sea_states(np.tile(WINDS, len(CONTROLLERS)), np.tile(DIRECTIONS, len(CONTROLLERS)), np.tile(SEEDS, len(CONTROLLERS)))
+    runs = [(c, WINDS, DIRECTIONS, SEEDS) for c in CONTROLLERS]
+    runs += [(c, TUNING_WINDS, TUNING_DIRECTIONS, TUNING_SEEDS) for c in TUNING_CONTROLLERS]
+    which = jnp.asarray(np.concatenate([np.full(len(seeds), CONTROLLERS.index(c)) for c, _, _, seeds in runs]))
+    sea = sea_states(*(np.concatenate([run[i] for run in runs]) for i in (1, 2, 3)))
     memory = (jnp.zeros(2, jnp.float32), jnp.zeros(2, jnp.float32))
     dt = sim.config.control_dt
     out = jax.device_get(rollout_metrics_jit(sim, _switch(sim), which, memory, sea, round(WARMUP_S / dt),
                                              round(SCORED_S / dt), per_env_params=True))
     assert not out["nonfinite"].any()
-    per = lambda key: np.degrees(out[key]).reshape(len(CONTROLLERS), n)  # noqa: E731
-    deck, nest = per("mean_deck_tilt"), per("mean_nest_tilt")
-    return {c: {"mean_deck_tilt_deg": deck[i], "mean_nest_tilt_deg": nest[i]} for i, c in enumerate(CONTROLLERS)}
+    split = np.cumsum([len(run[3]) for run in runs])[:-1]
+    deck, nest = (np.split(np.degrees(out[key]), split) for key in ("mean_deck_tilt", "mean_nest_tilt"))
+    tilts = [{"mean_deck_tilt_deg": d, "mean_nest_tilt_deg": t} for d, t in zip(deck, nest)]
+    return dict(zip(CONTROLLERS, tilts)) | {"tuning": dict(zip(TUNING_CONTROLLERS, tilts[len(CONTROLLERS):]))}
 
 
 @pytest.mark.parametrize("wind", [2.0, 4.0, 6.0])
@@ -86,12 +94,20 @@ def test_beats_the_tuned_pid_in_rough_seas(results, controller: str) -> None:
     rough = WINDS == 6.0
     pid = results["pid"]["mean_nest_tilt_deg"][rough].mean()
     assert results[controller]["mean_nest_tilt_deg"][rough].mean() < 0.8 * pid, {
-        c: r["mean_nest_tilt_deg"][rough] for c, r in results.items()}
+        c: results[c]["mean_nest_tilt_deg"][rough] for c in CONTROLLERS}
+
+
+def test_pid_ff_beats_locked_in_a_rough_sea(results) -> None:
+    """Real physics on two rough tuning seas (not the evaluation's), each under `locked` and under `pid_ff`."""
+    locked, pid_ff = results["tuning"]["locked"], results["tuning"]["pid_ff"]
+    np.testing.assert_allclose(pid_ff["mean_deck_tilt_deg"], locked["mean_deck_tilt_deg"], rtol=0.05)  # the same seas
+    assert locked["mean_nest_tilt_deg"].min() > 1.0  # a rough sea: the locked Nest rides the deck
+    assert np.all(pid_ff["mean_nest_tilt_deg"] < 0.5 * locked["mean_nest_tilt_deg"]), results["tuning"]
 
 
 def test_same_seas_for_every_controller(results) -> None:
     # The deck's own motion hardly depends on the Nest: every controller met the same waves.
-    decks = np.stack([r["mean_deck_tilt_deg"] for r in results.values()])
+    decks = np.stack([results[c]["mean_deck_tilt_deg"] for c in CONTROLLERS])
     assert np.allclose(decks, decks[0], rtol=0.05)
 
 

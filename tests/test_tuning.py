@@ -1,4 +1,5 @@
-"""The baselines' gains reproduce: the defaults are the tuner's JSON, its grid checks hold, and pid_ff stabilises."""
+"""The baselines' gains reproduce: the defaults are the tuner's JSON and its grid checks hold (that pid_ff stabilises a
+rough tuning sea is asked in tests/test_stabilisers.py, inside its one compiled five-controller rollout)."""
 
 from __future__ import annotations
 
@@ -6,13 +7,11 @@ import importlib.util
 import itertools
 import pathlib
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from nest_mjx.control.stabilisers import GAINS_TYPES, baseline, tuned_gains_record
-from nest_mjx.evaluation.trials import CONTROLLERS, default_simulator, rollout_metrics_jit, sea_states
+from nest_mjx.evaluation.trials import CONTROLLERS, default_simulator
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -143,29 +142,3 @@ def test_cpu_verdict_tells_a_real_loss_from_a_tie(tuner) -> None:
     assert gain1 > 2 * se1 and gain2 < 2 * se2
     assert tuner.verdict(nest[[1, 0, 2]], deck, winds) == []  # the best point first: nothing beats it
     assert [i for i, _, _ in tuner.verdict(nest, deck, winds, np.array([True, False, True]))] == [2]  # disqualified
-
-
-def test_pid_ff_beats_locked_in_a_rough_sea() -> None:
-    # Real physics, CPU-sized: two rough tuning seas (not the evaluation's), 5 s settling, 10 s scored;
-    # each sea twice, once under `locked` and once under `pid_ff`, in one rollout (one compilation).
-    sim = default_simulator()
-    pid_ff, gains, memory = baseline("pid_ff", sim)
-    lock, _, _ = baseline("locked", sim)
-
-    def either(params, obs, integral):
-        use_pid_ff, gains = params
-        command, integral = pid_ff(gains, obs, integral)
-        held, _ = lock((), obs, integral)
-        return jax.tree.map(lambda a, b: jnp.where(use_pid_ff, a, b), command, held), integral
-
-    use = jnp.array([False, False, True, True])
-    params = (use, jax.tree.map(lambda g: jnp.full(4, g, jnp.float32), gains))
-    sea = sea_states(np.full(4, 6.0), np.tile([105.0, 285.0], 2), np.tile([10**6 + 18, 10**6 + 22], 2))
-    dt = sim.config.control_dt
-    out = jax.device_get(rollout_metrics_jit(sim, either, params, memory, sea, round(5.0 / dt), round(10.0 / dt),
-                                             per_env_params=True))
-    assert not out["nonfinite"].any()
-    nest, deck = np.degrees(out["mean_nest_tilt"]), np.degrees(out["mean_deck_tilt"])
-    np.testing.assert_allclose(deck[2:], deck[:2], rtol=0.05)  # the same seas under both
-    assert nest[:2].min() > 1.0  # a rough sea: the locked Nest rides the deck
-    assert np.all(nest[2:] < 0.5 * nest[:2]), nest
