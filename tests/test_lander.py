@@ -5,7 +5,7 @@ below 256 envs) on `nest_landing` at CPU size and
 asks that the greedy policy's distance to the pad after `HORIZON` decisions, from the same fixed starts, falls by at
 least 30 % against the untrained policy. CPU-sized, and honest about it: the stabiliser is `locked` (the cheapest to
 compile), no warm-up, and the start box is tests/test_landing_env.py's `SHORT` (1-1.5 m out, 4.5-5 m up); every other
-number of the task is v1's. It runs bench/lander_teacher.py in a child process (cheap compile flags).
+number of the task is v1's. It runs bench/lander_teacher.py in a child process.
 """
 
 from __future__ import annotations
@@ -132,16 +132,14 @@ def test_gae_is_the_discounted_sum_of_td_errors_within_episodes() -> None:
     np.testing.assert_allclose(np.asarray(target), expected + value, atol=1e-5)
 
 
-CHEAP_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"  # as test_eval_mission
-
-
 @pytest.mark.slow
 def test_a_short_cpu_training_brings_the_lander_closer_to_the_pad(tmp_path) -> None:
-    """bench/lander_teacher.py at train.py's CPU-sized setting (the teacher's weight held at 1), in a child process
-    with XLA's cheap compile (the env's compile, not the training, is most of the time on a CPU)."""
+    """bench/lander_teacher.py at train.py's CPU-sized setting (the teacher's weight held at 1), in a child process.
+
+    Default XLA flags: this training is sensitive to float rounding at its size; measured here, 58 % closer twice
+    with them, 26 % (24 epochs) and 15 % (40 epochs) under XLA's cheap-compile flags (BENCHMARKS.md)."""
     out = tmp_path / "teacher.json"
-    env = os.environ | {"XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {CHEAP_COMPILE}".strip(),
-                        "JAX_PLATFORMS": "cpu"}
+    env = os.environ | {"JAX_PLATFORMS": "cpu"}
     proc = subprocess.run([sys.executable, "bench/lander_teacher.py", "--floors", "1", "--epochs", str(EPOCHS),
                            "--json", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=1200, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
