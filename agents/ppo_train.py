@@ -33,6 +33,7 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 from agents import normalizer
+from agents.loop import masked_sum, ratio, seeded_init
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
 from agents.jax_policy import lander_action
@@ -104,15 +105,6 @@ def _finite_rows(tree: Any) -> Array:
                               if jnp.issubdtype(x.dtype, jnp.floating)]), axis=0)
 
 
-def _masked_sum(x: Array, mask: Array) -> Array:
-    return jnp.sum(jnp.where(mask, x.astype(jnp.float32), 0.0))
-
-
-def _ratio(num: Array, den: Array) -> Array:
-    """num / den, NaN where den is 0 (no data this epoch)."""
-    return jnp.where(den > 0, num / jnp.maximum(den, 1), jnp.nan)
-
-
 InitFn = Callable[..., LoopState]
 EpochFn = Callable[[LoopState], tuple[LoopState, Metrics]]
 
@@ -161,12 +153,12 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         finished = valid & (done > 0)
         landed = finished & ended["landed"]
         stats = {
-            "valid": jnp.sum(valid, dtype=jnp.float32), "reward": _masked_sum(reward, valid),
+            "valid": jnp.sum(valid, dtype=jnp.float32), "reward": masked_sum(reward, valid),
             "episodes": jnp.sum(finished, dtype=jnp.float32), "landed": jnp.sum(landed, dtype=jnp.float32),
-            "episode_return": _masked_sum(episode_return, finished),
-            "final_distance": _masked_sum(next_state.metrics["distance"], finished),
-            "center_distance": _masked_sum(ended["center_distance"], landed),
-            "mission_time": _masked_sum(ended["mission_time"], landed),
+            "episode_return": masked_sum(episode_return, finished),
+            "final_distance": masked_sum(next_state.metrics["distance"], finished),
+            "center_distance": masked_sum(ended["center_distance"], landed),
+            "mission_time": masked_sum(ended["mission_time"], landed),
             "nonfinite": jnp.sum(~valid, dtype=jnp.float32),
         }
         ls = ls._replace(
@@ -212,25 +204,19 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         ls = ls._replace(params=params, adam=adam, updates=updates, key=key)
         totals = jax.tree.map(jnp.sum, stats)
         metrics = {
-            "reward": _ratio(totals["reward"], totals["valid"]), "episodes": totals["episodes"],
-            "landed_pct": 100.0 * _ratio(totals["landed"], totals["episodes"]),
-            "episode_return": _ratio(totals["episode_return"], totals["episodes"]),
-            "final_distance_m": _ratio(totals["final_distance"], totals["episodes"]),
-            "center_distance_m": _ratio(totals["center_distance"], totals["landed"]),
-            "mission_time_s": _ratio(totals["mission_time"], totals["landed"]),
+            "reward": ratio(totals["reward"], totals["valid"]), "episodes": totals["episodes"],
+            "landed_pct": 100.0 * ratio(totals["landed"], totals["episodes"]),
+            "episode_return": ratio(totals["episode_return"], totals["episodes"]),
+            "final_distance_m": ratio(totals["final_distance"], totals["episodes"]),
+            "center_distance_m": ratio(totals["center_distance"], totals["landed"]),
+            "mission_time_s": ratio(totals["mission_time"], totals["landed"]),
             "nonfinite": totals["nonfinite"], "imitation_weight": imitation,
         } | jax.tree.map(jnp.mean, diagnostics) | {
             "env_steps": ls.env_steps, "updates": ls.updates, "nonfinite_total": ls.nonfinite_count,
         }
         return ls, metrics
 
-    init_jit = jax.jit(init)
-
-    def init_fn(key: Array | None = None) -> LoopState:
-        """A fresh loop state; key defaults to PRNGKey(config.seed)."""
-        return init_jit(jax.random.PRNGKey(config.seed) if key is None else key)
-
-    return init_fn, jax.jit(epoch, donate_argnums=0)
+    return seeded_init(init, config.seed), jax.jit(epoch, donate_argnums=0)
 
 
 def lander_weights(ls: LoopState) -> dict[str, Array]:

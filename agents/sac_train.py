@@ -36,6 +36,7 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 from agents import normalizer
+from agents.loop import masked_sum, ratio, seeded_init
 from agents.replay import ReplayBuffer, Transition, insert, replay_init, sample
 from agents.sac import SACConfig, TrainState, explore_action, sac_init, sac_update
 
@@ -129,15 +130,6 @@ def _check_env_state(state: State, num_envs: int) -> None:
         raise ValueError(f"env obs has shape {state.obs.shape}; expected (num_envs={num_envs}, obs_dim)")
 
 
-def _masked_sum(x: Array, mask: Array) -> Array:
-    return jnp.sum(jnp.where(mask, x.astype(jnp.float32), 0.0))
-
-
-def _ratio(num: Array, den: Array) -> Array:
-    """num / den, NaN where den is 0 (no data this epoch)."""
-    return jnp.where(den > 0, num / jnp.maximum(den, 1), jnp.nan)
-
-
 InitFn = Callable[..., LoopState]
 EpochFn = Callable[[LoopState], tuple[LoopState, Metrics]]
 
@@ -194,12 +186,12 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
         n_invalid = jnp.sum(~valid, dtype=jnp.int32)
         stats = {
             "valid": jnp.sum(valid, dtype=jnp.float32),
-            "reward": _masked_sum(transition.reward, valid),
+            "reward": masked_sum(transition.reward, valid),
             "episodes": jnp.sum(finished, dtype=jnp.float32),
-            "episode_return": _masked_sum(episode_return, finished),
-            "episode_length": _masked_sum(episode_length, finished),
+            "episode_return": masked_sum(episode_return, finished),
+            "episode_length": masked_sum(episode_length, finished),
             "nonfinite": n_invalid.astype(jnp.float32),
-        } | {f"env/{k}": _masked_sum(v, valid) for k, v in next_state.metrics.items()}
+        } | {f"env/{k}": masked_sum(v, valid) for k, v in next_state.metrics.items()}
         ls = ls._replace(
             train_state=train_state,
             buffer=insert(ls.buffer, transition, valid),
@@ -239,14 +231,14 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
         steps = jax.tree.map(jnp.sum, steps)
         n_ready = jnp.sum(ready)
         metrics = {
-            "reward": _ratio(steps["reward"], steps["valid"]),
+            "reward": ratio(steps["reward"], steps["valid"]),
             "episodes": steps["episodes"],
-            "episode_return": _ratio(steps["episode_return"], steps["episodes"]),
-            "episode_length": _ratio(steps["episode_length"], steps["episodes"]),
+            "episode_return": ratio(steps["episode_return"], steps["episodes"]),
+            "episode_length": ratio(steps["episode_length"], steps["episodes"]),
             "nonfinite": steps["nonfinite"],
         }
-        metrics |= {k: _ratio(v, steps["valid"]) for k, v in steps.items() if k.startswith("env/")}
-        metrics |= {k: _ratio(_masked_sum(v, ready), n_ready) for k, v in updates.items()}
+        metrics |= {k: ratio(v, steps["valid"]) for k, v in steps.items() if k.startswith("env/")}
+        metrics |= {k: ratio(masked_sum(v, ready), n_ready) for k, v in updates.items()}
         metrics |= {
             "env_steps": ls.env_steps,
             "updates": ls.updates,
@@ -255,13 +247,7 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
         }
         return ls, metrics
 
-    init_jit = jax.jit(init)
-
-    def init_fn(key: Array | None = None) -> LoopState:
-        """A fresh loop state; key defaults to PRNGKey(config.seed)."""
-        return init_jit(jax.random.PRNGKey(config.seed) if key is None else key)
-
-    return init_fn, jax.jit(epoch, donate_argnums=0)
+    return seeded_init(init, config.seed), jax.jit(epoch, donate_argnums=0)
 
 
 def train_loop(
