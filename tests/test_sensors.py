@@ -376,15 +376,15 @@ def test_power_on_starts_from_the_sensors_not_the_truth():
     still = sensing.BodyMotion(quat=quat, pos=jnp.zeros(3), vel=jnp.zeros(3), omega_body=jnp.zeros(3))
     truth = np.array([3.0 * DEG, -2.0 * DEG])
     keys = jax.random.split(jax.random.key(5), 16)
-    power_on = jax.jit(jax.vmap(lambda k, suite: sensing.init_sensors(k, still, still, 0.02, suite)[1], in_axes=(0, None)),
+    power_on = jax.jit(jax.vmap(lambda k, suite: sensing.init_sensors(k, still, still, 0.02, suite), in_axes=(0, None)),
                        static_argnums=1)
-    ideal = power_on(keys, sensing.SENSOR_SUITES["ideal"])
+    _, ideal = power_on(keys, sensing.SENSOR_SUITES["ideal"])
     np.testing.assert_allclose(ideal.platform_rp, np.broadcast_to(truth, (16, 2)), atol=1e-5)
-    built = power_on(keys, sensing.SENSOR_SUITES["as-built"])
+    states, built = power_on(keys, sensing.SENSOR_SUITES["as-built"])
     error = np.asarray(built.vessel_rp) - truth
     # One sample: accelerometer offset (3 mg = 0.17 deg rms) plus one sample of white noise.
     assert 0.05 * DEG < np.sqrt(np.mean(error**2)) < 0.5 * DEG
-    first = sensing.init_sensors(keys[0], still, still, 0.02, sensing.SENSOR_SUITES["as-built"])[0]
+    first = jax.tree.map(lambda x: x[0], states)  # the first key's power-on state
     np.testing.assert_array_equal(first.vessel_attitude.gyro_bias, np.zeros(3))  # no bias knowledge at power-on
     assert float(first.vessel_attitude.age) == 0.0
 
