@@ -22,6 +22,9 @@ from nest_mjx.vessel.mjcf import VesselConfig
 NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
 STILL = SimConfig(low_level=NO_HOLD)
 UNDAMPED = SimConfig(low_level=NO_HOLD, damping=DampingParams(linear=(0.0,) * 6, quadratic=(0.0,) * 6))
+#: XLA's cheap compile, for programs compiled here and run for a moment (the still-water builders and steps):
+#: about 40 % less compile time for about 3 x slower code.
+CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 def _still_water(sim: Simulator, poses: list[tuple[np.ndarray, np.ndarray]]) -> SimState:
@@ -36,7 +39,7 @@ def _still_water(sim: Simulator, poses: list[tuple[np.ndarray, np.ndarray]]) -> 
                 for i, (p, q) in enumerate(poses)]
         return jax.tree.map(lambda *xs: jnp.stack(xs), *envs)
 
-    return jax.jit(build)()
+    return jax.jit(build, compiler_options=CHEAP_COMPILE)()
 
 
 def _locked_scan(sim: Simulator, state: SimState, steps: int, record) -> tuple[SimState, object]:
@@ -73,7 +76,8 @@ STILL_CHUNK = 10  # control steps per call of the still-water runs' one compiled
 @pytest.fixture(scope="module")
 def still_chunk(still: Simulator):
     """STILL_CHUNK locked control steps of three still-water envs, compiled once: (state, (hull qpos, non-finite flags))."""
-    return jax.jit(lambda s: _locked_scan(still, s, STILL_CHUNK, lambda s: (s.data.qpos[:, :7], s.nonfinite)))
+    scan = lambda s: _locked_scan(still, s, STILL_CHUNK, lambda s: (s.data.qpos[:, :7], s.nonfinite))  # noqa: E731
+    return jax.jit(scan, compiler_options=CHEAP_COMPILE)
 
 
 @pytest.fixture(scope="module")

@@ -7,25 +7,29 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from brax import envs
+from brax.envs.base import State, Wrapper
 
+from nest_mjx.envs.autoreset import StaggeredEpisodes
 from nest_mjx.envs.stabiliser import NestStabiliserEnv, make_training_env
 
 EPISODE = 6
 BATCH = 3
+#: XLA's cheap compile for the env's reset and step: compiled once, run for a few steps (40 % less compile time).
+CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 @pytest.fixture(scope="module")
 def env_reset():
     """The batched training env and its compiled reset (BATCH envs)."""
     env = make_training_env("rough", EPISODE, stagger=False)  # in step, so the time limit lands on a known step
-    return env, jax.jit(env.reset)
+    return env, jax.jit(env.reset, compiler_options=CHEAP_COMPILE)
 
 
 @pytest.fixture(scope="module")
 def rollout(env_reset):
     """Two episodes and a bit of three envs, with a non-finite state injected into env 1."""
     env, reset = env_reset
-    step = jax.jit(env.step)
+    step = jax.jit(env.step, compiler_options=CHEAP_COMPILE)
     state = reset(jax.random.split(jax.random.PRNGKey(0), BATCH))
     trace = [state]
     for i in range(2 * EPISODE + 1):
@@ -82,9 +86,25 @@ def test_reward_tracks_nest_tilt(rollout) -> None:
     assert np.allclose(reward, expected, atol=1e-4)
 
 
-def test_staggered_first_episodes_end_apart() -> None:
-    """The training env spreads the batch's episode clocks, so the time limits (and power-ons) do not coincide."""
-    episode, batch = 40, 16
-    env = make_training_env("rough", episode)
-    steps = np.asarray(jax.jit(env.reset)(jax.random.split(jax.random.PRNGKey(1), batch)).info["steps"])
-    assert np.all((0 <= steps) & (steps < episode)) and len(np.unique(steps)) >= batch // 2
+class _CompiledReset(Wrapper):
+    """`env` with its reset replaced by an already compiled one."""
+
+    def __init__(self, env, reset) -> None:
+        super().__init__(env)
+        self.compiled_reset = reset
+
+    def reset(self, rng: jax.Array) -> State:
+        return self.compiled_reset(rng)
+
+
+def test_staggered_first_episodes_end_apart(env_reset) -> None:
+    """The training env spreads the batch's episode clocks, so the time limits (and power-ons) do not coincide.
+    The stagger wraps the module's env as `make_training_env` does and calls its compiled reset (no second compile)."""
+    episode = 40
+    default = make_training_env("rough", episode)
+    assert isinstance(default, StaggeredEpisodes) and default.episode_steps == episode  # staggered unless asked not to be
+    env, reset = env_reset
+    staggered = StaggeredEpisodes(_CompiledReset(env, reset), episode)
+    keys = jax.random.split(jax.random.PRNGKey(1), 6 * BATCH).reshape(6, BATCH, -1)
+    steps = np.concatenate([np.asarray(staggered.reset(k).info["steps"]) for k in keys])
+    assert np.all((0 <= steps) & (steps < episode)) and len(np.unique(steps)) >= len(steps) // 2
