@@ -29,8 +29,8 @@ def _one_epoch(trainer: _Trainer, folder: Path, monkeypatch: pytest.MonkeyPatch,
     """Train one epoch of the toy run with a checkpoint after it; (what stderr got, [(epochs, png exists)] per plot)."""
     plots, real_plot = [], trainer.train._plot
 
-    def plot(rows: list[dict], out: str) -> str | None:
-        said = real_plot(rows, out)
+    def plot(rows: list[dict], out: str, *how) -> str | None:
+        said = real_plot(rows, out, *how)
         plots.append((len(rows), (Path(out) / "learning_curve.png").is_file()))
         return said
 

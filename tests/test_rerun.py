@@ -21,7 +21,8 @@ from nest_mjx.visualisation.sea_mesh import SeaPatch
 ROOT = Path(__file__).resolve().parent.parent
 # Two trials per sea state, 5 s + 15 s, locked: the shape tests/test_stabilisers.py runs, so the suite compiles it once.
 WARMUP_S, DURATION_S, TRIAL = 5.0, 15.0, 5  # trial 5: the second rough one
-ARGS = ["--controller", "locked", "--trials", "2", "--warmup", str(WARMUP_S), "--duration", str(DURATION_S)]
+ARGS = ["--controller", "locked", "--trials", "2", "--warmup", str(WARMUP_S), "--duration", str(DURATION_S),
+        "--mission", "off"]  # recordings are of the stabiliser window
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +112,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path) -> None:
         ["--rerun", str(tmp_path / "a_file" / "t.rrd")],
         ["--rerun", str(tmp_path / "t.json")],
     ]
-    procs = [(args, subprocess.Popen([sys.executable, "eval.py", "--controller", "locked", *args], cwd=ROOT,
+    stabiliser_only = [sys.executable, "eval.py", "--controller", "locked", "--mission", "off"]
+    procs = [(args, subprocess.Popen([*stabiliser_only, *args], cwd=ROOT,
                                      text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)) for args in bad]
     for args, proc in procs:
         out, err = proc.communicate(timeout=30)
