@@ -31,6 +31,8 @@ from nest_mjx.uav.task import LandingTask
 LANDERS = 4  # envs flown by the scripted lander; one more is dropped into the water
 DECISIONS = 220  # at most 22 s of flight: the loop stops once every env is done
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
+#: XLA's cheap compile (about 40 % less compile time for about 3 x slower code), for the reset: run once.
+CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 THERMAL_DROPPED = RenderSuite(
     RENDER_SUITES["as-built"].rgb, dataclasses.replace(RENDER_SUITES["as-built"].thermal, p_dropped=1.0),
     RENDER_SUITES["as-built"].lidar,
@@ -68,7 +70,7 @@ def _drop_over_water(env: NestLandingEnv, state, index: int):
 def episode(env):
     """Reset LANDERS + 1 envs, drop the last into the water, fly until every env is done (at most DECISIONS)."""
     n = LANDERS + 1
-    reset = jax.jit(jax.vmap(env.reset))
+    reset = jax.jit(jax.vmap(env.reset), compiler_options=CHEAP_COMPILE)  # compiled once, run once
     water = jnp.arange(n) == LANDERS
 
     @jax.jit
