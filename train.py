@@ -267,6 +267,8 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
 
 def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, str, bool]]:
     """(settings, folder, resumed) of every agent run this call trains, in order."""
+    if args.resume and args.out and os.path.abspath(args.out) != os.path.abspath(args.resume):
+        parser.error(f"--out {args.out!r}: --resume continues the run in {args.resume!r}, in place")
     if args.stabiliser and args.agent in (None, "all", "stabiliser") and not (args.resume and args.agent is None):
         parser.error(f"--stabiliser {args.stabiliser!r} is for --agent lander (all trains its own stabiliser)")
     if args.resume and os.path.isfile(os.path.join(args.resume, "config.json")):  # a single agent's run

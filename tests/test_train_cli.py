@@ -95,7 +95,7 @@ def test_the_sensor_suite_is_recorded_and_kept_on_resume(run_folder: Path) -> No
 def test_eval_runs_the_exported_policy(run_folder: Path, tmp_path: Path) -> None:
     out = tmp_path / "sac.json"
     proc = _run("eval.py", "--controller", "sac", "--weights", str(run_folder / "policy.npz"), "--trials", "paper",
-                "--warmup", "0.1", "--duration", "0.2", "--json", str(out))
+                "--warmup", "0.1", "--duration", "0.2", "--mission", "off", "--json", str(out))
     assert proc.returncode == 0, proc.stderr[-2000:]
     trials = json.loads(out.read_text())["trials"]
     assert len(trials) == 15 and all(t["controller"] == "sac" for t in trials)
