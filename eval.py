@@ -154,16 +154,16 @@ def simulator(sensors: str):
     return default_simulator() if config == default_simulator().config else Simulator(config)
 
 
-def _load_policy(parser: OneLineParser, path: str):
-    """The exported policy at path (numpy only, fast), or a one-line error."""
+def _load_policy(parser: OneLineParser, path: str, flag: str = "--weights"):
+    """The exported stabiliser policy at path (numpy only, fast), or a one-line error naming `flag`."""
     from agents.inference import Policy
 
     try:
         policy = Policy.load(path)
     except (OSError, ValueError) as err:
-        parser.error(f"cannot use --weights {path!r}: {err}")
+        parser.error(f"cannot use {flag} {path!r}: {err}")
     if (policy.obs_dim, policy.action_dim) != (10, 2):
-        parser.error(f"--weights {path!r} maps {policy.obs_dim} -> {policy.action_dim}, the stabiliser needs 10 -> 2")
+        parser.error(f"{flag} {path!r} maps {policy.obs_dim} -> {policy.action_dim}, the stabiliser needs 10 -> 2")
     return policy
 
 

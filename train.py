@@ -310,15 +310,10 @@ def _finished(checkpoint: str) -> bool:
 
 
 def _check_stabiliser(path: str, parser: OneLineParser) -> None:
-    """Refuse a --stabiliser that is not a stabiliser policy file."""
-    from agents.inference import Policy
+    """Refuse a --stabiliser that is not a stabiliser policy file (eval.py's check)."""
+    from eval import _load_policy
 
-    try:
-        policy = Policy.load(path)
-    except (OSError, ValueError) as err:
-        parser.error(f"cannot use --stabiliser {path!r}: {err}")
-    if (policy.obs_dim, policy.action_dim) != (10, 2):
-        parser.error(f"--stabiliser {path!r} maps {policy.obs_dim} -> {policy.action_dim}, the stabiliser needs 10 -> 2")
+    _load_policy(parser, path, "--stabiliser")
 
 
 def _code_differences(recorded: dict, config: object) -> list[str]:
