@@ -113,7 +113,7 @@ def _rrd_path(text: str) -> str:
 def _parser() -> OneLineParser:
     parser = OneLineParser(prog="eval.py", description=__doc__.splitlines()[0])
     parser.add_argument("--controller", required=True, choices=CONTROLLERS, help="stabiliser to evaluate")
-    parser.add_argument("--weights", default=DEFAULT_WEIGHTS, metavar="PATH",
+    parser.add_argument("--weights", metavar="PATH",
                         help="exported SAC policy for --controller sac (default: the shipped weights/stabiliser.npz)")
     parser.add_argument("--trials", type=_trials_spec, default="paper", help="'paper' (15 trials) or N per sea state")
     parser.add_argument("--json", type=_writable_path, metavar="FILE",
@@ -219,8 +219,11 @@ def main(argv: list[str] | None = None) -> int:
     plan = (report.paper_plan(args.seed) if args.trials == "paper"
             else report.random_plan(args.trials, args.seed, directions))
     recorded = _recorded_trial(parser, args, plan.trial)
-    policy = _load_policy(parser, args.weights) if args.controller == "sac" else None
-    weights_sha256 = sha256_of(args.weights) if policy is not None else None
+    if args.weights is not None and args.controller != "sac":
+        parser.error(f"--weights is the SAC policy's file: --controller {args.controller} takes none")
+    weights = args.weights or DEFAULT_WEIGHTS
+    policy = _load_policy(parser, weights) if args.controller == "sac" else None
+    weights_sha256 = sha256_of(weights) if policy is not None else None
     lander_name, lander_path, loaded_lander = _lander(parser, args.lander) if mission else (None, None, None)
     lander_sha256 = sha256_of(lander_path) if lander_path is not None else None
     commit, dirty = git_commit() if args.json else (None, None)  # the code as it is when the run starts
@@ -278,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nwall time: {wall_s:.1f} s for {len(plan)} trials in one parallel run (import and compilation included)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            run = {"controller": args.controller, "weights": args.weights if policy is not None else None,
+            run = {"controller": args.controller, "weights": weights if policy is not None else None,
                    "weights_sha256": weights_sha256,
                    "sensors": args.sensors,
                    "trials": args.trials, "directions_deg": None if args.trials == "paper" else list(directions),

@@ -204,6 +204,27 @@ def test_json_records_what_produced_it(eval_cli, fake_trials, tmp_path: Path, mo
     }
 
 
+@pytest.mark.parametrize("controller", ["locked", "pid", "feedforward", "pid_ff"])
+def test_weights_with_a_baseline_controller_is_refused(eval_cli, fake_trials, controller: str, capsys) -> None:
+    """--weights sets the SAC policy only: with a baseline it would be silently ignored (issue 17)."""
+    with pytest.raises(SystemExit) as exc:
+        eval_cli.main([*OFF, "--controller", controller, "--weights", eval_cli.DEFAULT_WEIGHTS])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and not fake_trials.calls
+    assert err.splitlines() == [f"eval.py: --weights is the SAC policy's file: --controller {controller} takes none "
+                                "(see --help)"]
+
+
+def test_sac_without_weights_runs_the_shipped_policy(eval_cli, fake_trials, tmp_path: Path, monkeypatch) -> None:
+    fake_trials.CONTROLLERS = (*fake_trials.CONTROLLERS, "sac")
+    run_trials = fake_trials.run_trials
+    monkeypatch.setattr(fake_trials, "run_trials", lambda *a, stabiliser, **k: run_trials(*a, **k))
+    monkeypatch.setattr(eval_cli, "policy_stabiliser", lambda policy: ("act", "params", ()))
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "sac", "--trials", "1")
+    assert doc["run"]["weights"] == eval_cli.DEFAULT_WEIGHTS
+    assert doc["run"]["weights_sha256"] == eval_cli.sha256_of(eval_cli.DEFAULT_WEIGHTS)
+
+
 def test_git_commit_is_null_outside_a_work_tree(eval_cli, tmp_path: Path) -> None:
     assert eval_cli.git_commit(str(tmp_path)) == (None, None)
     commit, dirty = eval_cli.git_commit()
@@ -442,6 +463,7 @@ def fake_mission(monkeypatch: pytest.MonkeyPatch, fake_trials: types.ModuleType,
             "center_distance_m": np.where(touched, 0.05 + 0.01 * (seeds % 5) + 0.02 * wind_speed, np.nan),
             "time_s": np.where(touched, 10.0 + 3.0 * wind_speed + (seeds % 3), np.nan),
             "window_s": np.where(touched, 12.0 + 3.0 * wind_speed + (seeds % 3), 6.0),
+            "touchdown_mps": np.where(touched[:, None], [[0.6, 0.2]], np.nan),
         }
 
     fake.mission_env, fake.run_missions = mission_env, run_missions
