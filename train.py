@@ -256,13 +256,23 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
     steps = args.steps or default_steps(envs)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
-    if os.path.exists(os.path.join(folder, "checkpoint.npz")):
-        parser.error(f"{folder!r} already holds a run; use --resume {folder} or another --out")
+    _check_new_folder(folder, parser)
     common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0}
     if agent == "stabiliser":
         return common | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built",
                          "device": jax.devices()[0].device_kind}
     return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
+
+
+def _check_new_folder(folder: str, parser: OneLineParser) -> None:
+    """Refuse a new run's folder where it holds a run already or lies under a file (it could never be made)."""
+    if os.path.exists(os.path.join(folder, "checkpoint.npz")):
+        parser.error(f"{folder!r} already holds a run; use --resume {folder} or another --out")
+    above = os.path.abspath(folder)
+    while not os.path.exists(above):
+        above = os.path.dirname(above)
+    if not os.path.isdir(above):
+        parser.error(f"the run folder {folder!r} cannot be made: {above!r} is a file")
 
 
 def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, str, bool]]:
@@ -271,6 +281,8 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
         parser.error(f"--out {args.out!r}: --resume continues the run in {args.resume!r}, in place")
     if args.stabiliser and args.agent in (None, "all", "stabiliser") and not (args.resume and args.agent is None):
         parser.error(f"--stabiliser {args.stabiliser!r} is for --agent lander (all trains its own stabiliser)")
+    if args.sensors and args.agent == "lander":
+        parser.error(f"--sensors {args.sensors} is the stabiliser's sensor suite; the lander trains with as-built sensors")
     if args.resume and os.path.isfile(os.path.join(args.resume, "config.json")):  # a single agent's run
         settings, folder = _settings(args, parser)
         if args.agent not in (None, settings["agent"]):
@@ -286,6 +298,8 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
     parent = args.resume or args.out or os.path.join("runs", f"{args.sea or 'rough'}-{time.strftime('%Y%m%d-%H%M%S')}")
     if args.resume and not any(os.path.isfile(os.path.join(parent, a, "config.json")) for a in AGENTS):
         parser.error(f"--resume {args.resume!r} holds no config.json and checkpoint.npz to continue from")
+    if not args.resume:
+        _check_new_folder(parent, parser)  # a single agent's run, or a file: not the parent of a new one
     plan = []
     for agent in AGENTS:
         folder = os.path.join(parent, agent)

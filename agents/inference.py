@@ -19,6 +19,7 @@ the activation between layers and none after the last: the actor's deterministic
 action, rescaled from (-1, 1) to [low, high]. Computation is float32.
 """
 
+import os
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, NoReturn
 
@@ -88,7 +89,10 @@ class Policy:
     @classmethod
     def load(cls, path: str) -> "Policy":
         """Read and validate a policy file; one-line ValueError naming the file and the problem if it is truncated,
-        corrupted, of another format version or of an inconsistent architecture (OSError if it cannot be opened)."""
+        corrupted, of another format version or of an inconsistent architecture (OSError if it cannot be opened,
+        TypeError if path is no path: an int would be opened as a file descriptor)."""
+        if not isinstance(path, (str, bytes, os.PathLike)):
+            raise TypeError(f"path must be a str, bytes or os.PathLike, got {type(path).__name__}")
         return cls(read_npz(path, "policy"), str(path))
 
     def save(self, path: str) -> None:
@@ -96,10 +100,19 @@ class Policy:
         np.savez(path, **self.arrays)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Action(s) for one observation (obs_dim,) or a batch (..., obs_dim)."""
-        obs = np.asarray(obs, np.float32)
+        """Action(s) for one observation (obs_dim,) or a batch (..., obs_dim); TypeError if it is not real numbers,
+        ValueError if it has another shape or a non-finite value (a NaN would pass the clip and come out an action)."""
+        try:
+            obs = np.asarray(obs)
+        except ValueError as err:  # a ragged nesting of sequences
+            raise ValueError(f"observation is not an array of numbers ({err})") from None
+        if obs.dtype.kind not in "fiu":
+            raise TypeError(f"observation must be real numbers, got dtype {obs.dtype}")
         if obs.shape[-1:] != (self.obs_dim,):
             raise ValueError(f"observation has shape {obs.shape}; expected (..., {self.obs_dim})")
+        obs = obs.astype(np.float32)
+        if not np.all(np.isfinite(obs)):
+            raise ValueError(f"observation has non-finite values at {np.argwhere(~np.isfinite(obs))[0].tolist()}")
         x = np.clip((obs - self.obs_mean) / self.obs_std, -self.obs_clip, self.obs_clip)
         act = ACTIVATIONS[self.activation]
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):

@@ -23,6 +23,8 @@ long an episode runs (use `wrap_time`). The rounding shifts w by at most pi / T.
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 from typing import NamedTuple
 
 import jax
@@ -34,6 +36,8 @@ from waves.spectra import GRAVITY, eckv, eckv_peak_wavenumber, jonswap, pierson_
 from waves.spreading import cos_2s, eckv_spreading
 
 HEIGHT, SLOPE_X, SLOPE_Y, DISP_X, DISP_Y = range(5)
+#: WaveGrid's annotations -> (the types each field accepts, what its error calls them).
+_FIELD_KINDS = {"int": (numbers.Integral, "an int"), "float": (numbers.Real, "a real number"), "str": (str, "a str")}
 SPECTRA = ("eckv", "pierson_moskowitz", "jonswap")
 SPREADINGS = ("eckv", "cos_2s")
 
@@ -60,6 +64,12 @@ class WaveGrid:
     fetch_m: float = 50_000.0  # JONSWAP fetch
 
     def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value, (kind, called) = getattr(self, field.name), _FIELD_KINDS[field.type]
+            if isinstance(value, bool) or not isinstance(value, kind):
+                raise TypeError(f"{field.name} must be {called}, got {value!r}")
+            if kind is numbers.Real and not math.isfinite(value):
+                raise ValueError(f"{field.name} must be finite, got {value}")
         if self.n < 8 or self.n & (self.n - 1):
             raise ValueError(f"n must be a power of two >= 8, got {self.n}")
         if not self.peak_wavelengths >= 1.0:
@@ -164,8 +174,10 @@ def directional_variance(grid: WaveGrid, sea: SeaState) -> tuple[jax.Array, jax.
 def make_spectrum(grid: WaveGrid, sea: SeaState) -> WaveSpectrum:
     """Draw the random initial amplitudes h0 of every sea state; jit/vmap-safe.
 
-    Validates concrete inputs (ValueError naming the parameter); under jit it trusts them.
+    Validates concrete inputs (TypeError or ValueError naming the parameter); under jit it trusts their values.
     """
+    if not isinstance(grid, WaveGrid):
+        raise TypeError(f"grid must be a waves.WaveGrid, got {type(grid).__name__}")
     validate_sea_state(sea)
     variance, tile = directional_variance(grid, sea)
     n = grid.n

@@ -17,6 +17,7 @@ paper's 2.97 (bench/results/calibration/deck.json, by `bench/calibrate_deck.py -
 from __future__ import annotations
 
 import math
+import numbers
 from typing import NamedTuple
 
 import jax
@@ -47,26 +48,73 @@ class SeaState(NamedTuple):
     key: jax.Array  # (B, 2) uint32 PRNG keys for the random phases
 
 
+MAX_WIND_SPEED = 40.0  # m/s U10: hurricane force (32.7 m/s and up) with a margin, twice ECKV's fitted winds;
+# far above it the tile runs to kilometres and float32 overflows (1e30 m/s: an infinite tile), so it is refused.
+_SEA_FIELDS = ("wind_speed", "wind_direction", "omega_c")
+
+
 def _is_concrete(x: object) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
 def validate_sea_state(sea: SeaState) -> None:
-    """Raise ValueError naming the offending parameter; a no-op under jit (tracers)."""
+    """Raise TypeError (not a SeaState, not real numbers) or ValueError naming the offending parameter; under jit
+    (tracers) only the type is checked."""
+    if not isinstance(sea, SeaState):
+        raise TypeError(f"expected a waves.SeaState, got {type(sea).__name__}")
     if not all(_is_concrete(x) for x in sea):
         return
-    u = np.asarray(sea.wind_speed)
-    if not np.all(np.isfinite(u)) or np.any(u <= 0.0):
-        raise ValueError(f"wind_speed must be finite and > 0 m/s, got {u.min() if u.size else u}")
-    if not np.all(np.isfinite(np.asarray(sea.wind_direction))):
+    fields = {name: np.asarray(getattr(sea, name)) for name in _SEA_FIELDS}
+    for name, x in fields.items():
+        if x.dtype.kind not in "fiu":
+            raise TypeError(f"{name} must be real numbers, got dtype {x.dtype}")
+    shapes = {x.shape for x in fields.values()}
+    if len(shapes) != 1 or len(next(iter(shapes))) != 1 or np.shape(sea.key)[:1] != next(iter(shapes)):
+        raise ValueError("wind_speed, wind_direction, omega_c and key must share one batch axis, got shapes "
+                         f"{[x.shape for x in fields.values()] + [np.shape(sea.key)]}")
+    if not next(iter(shapes))[0]:
+        raise ValueError("a sea-state batch needs at least one sea state, got an empty one")
+    u, oc = fields["wind_speed"], fields["omega_c"]
+    if not np.all(np.isfinite(u) & (u > 0.0) & (u <= MAX_WIND_SPEED)):
+        raise ValueError(f"wind_speed must be finite, > 0 and <= {MAX_WIND_SPEED:g} m/s (U10), got {_worst(u, 0.0)}")
+    if not np.all(np.isfinite(fields["wind_direction"])):
         raise ValueError("wind_direction must be finite")
-    oc = np.asarray(sea.omega_c)
     lo, hi = OMEGA_C_RANGE
     if not np.all(np.isfinite(oc)) or np.any(oc < lo - 1e-6) or np.any(oc > hi + 1e-6):
         raise ValueError(f"omega_c must lie in [{lo}, {hi}] (inverse wave age), got {oc.min()}..{oc.max()}")
-    shapes = {np.shape(sea.wind_speed), np.shape(sea.wind_direction), np.shape(sea.omega_c)}
-    if len(shapes) != 1 or len(next(iter(shapes))) != 1 or np.shape(sea.key)[:1] != next(iter(shapes)):
-        raise ValueError("wind_speed, wind_direction, omega_c and key must share one batch axis")
+
+
+def _worst(x: np.ndarray, low: float) -> float:
+    """The first non-finite value of x, else its smallest where that is <= low, else its largest."""
+    bad = x[~np.isfinite(x)]
+    return float(bad[0]) if bad.size else float(x.min() if x.min() <= low else x.max())
+
+
+def _real(name: str, value: object) -> np.ndarray:
+    """value as a float32 array of at least one dimension, or TypeError naming the parameter."""
+    array = np.asarray(value)
+    if array.dtype.kind not in "fiu":
+        raise TypeError(f"{name} must be a real number or an array of them, got {type(value).__name__} "
+                        f"of dtype {array.dtype}")
+    return np.atleast_1d(array.astype(np.float32))
+
+
+def _one_batch(**arrays: np.ndarray) -> list[np.ndarray]:
+    """The named arrays broadcast to one batch, or ValueError naming their shapes."""
+    try:
+        return np.broadcast_arrays(*arrays.values())
+    except ValueError:
+        shapes = ", ".join(f"{name} {a.shape}" for name, a in arrays.items())
+        raise ValueError(f"{shapes} do not broadcast to one batch") from None
+
+
+def _keys(key: jax.Array, count: int) -> jax.Array:
+    """count PRNG keys split from key, or TypeError where key is not one PRNG key."""
+    try:
+        return jax.random.split(key, count)
+    except (TypeError, ValueError):
+        raise TypeError(f"key must be one PRNG key (jax.random.PRNGKey(seed)), got {type(key).__name__} of shape "
+                        f"{np.shape(key)}") from None
 
 
 def make_sea_states(
@@ -77,19 +125,18 @@ def make_sea_states(
 ) -> SeaState:
     """Sea states from explicit winds (broadcast to one batch), one PRNG key each.
 
-    omega_c None: the fetch-limited sea of `FETCH_M` for each wind.
+    omega_c None: the fetch-limited sea of `FETCH_M` for each wind. TypeError or ValueError naming what is wrong.
     """
-    u, d = np.broadcast_arrays(
-        np.atleast_1d(np.asarray(wind_speed, np.float32)), np.atleast_1d(np.asarray(wind_direction_deg, np.float32))
-    )
+    u, d = _one_batch(wind_speed=_real("wind_speed", wind_speed),
+                      wind_direction_deg=_real("wind_direction_deg", wind_direction_deg))
     if omega_c is None:  # a bad wind gives a bad omega_c too: validate_sea_state names the wind first
         omega_c = np.asarray(eckv_omega_c_from_fetch(u, FETCH_M))
-    u, d, oc = np.broadcast_arrays(u, d, np.atleast_1d(np.asarray(omega_c, np.float32)))
+    u, d, oc = _one_batch(wind_speed=u, wind_direction_deg=d, omega_c=_real("omega_c", omega_c))
     sea = SeaState(
         wind_speed=jnp.asarray(u),
         wind_direction=jnp.asarray(np.deg2rad(d), jnp.float32),
         omega_c=jnp.asarray(oc),
-        key=jax.random.split(key, u.shape[0]),
+        key=_keys(key, u.shape[0]),
     )
     validate_sea_state(sea)
     return sea
@@ -97,7 +144,7 @@ def make_sea_states(
 
 def preset(name: str, wind_direction_deg: np.ndarray | float, key: jax.Array) -> SeaState:
     """The paper's named sea state (`calm`, `moderate`, `rough`) at the given direction(s)."""
-    if name not in PRESETS:
+    if not isinstance(name, str) or name not in PRESETS:
         raise ValueError(f"unknown sea state {name!r}; choose one of {sorted(PRESETS)}")
     return make_sea_states(PRESETS[name], wind_direction_deg, key)
 
@@ -113,9 +160,14 @@ def sample_sea_states(
 
     Wave age follows the wind and a fetch drawn log-uniformly from `fetch_range_m`.
     """
-    for name, (lo, hi) in (("wind_range", wind_range), ("fetch_range_m", fetch_range_m)):
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
-            raise ValueError(f"{name} must be finite with 0 < low <= high, got {(lo, hi)}")
+    if isinstance(batch, bool) or not isinstance(batch, numbers.Integral) or batch < 1:
+        raise ValueError(f"batch must be a positive int, got {batch!r}")
+    for name, (lo, hi), low in (("wind_range", wind_range, 0.0), ("fetch_range_m", fetch_range_m, 0.0),
+                                ("direction_range_deg", direction_range_deg, -math.inf)):
+        if not (math.isfinite(lo) and math.isfinite(hi) and low < lo <= hi):
+            raise ValueError(f"{name} must be finite with {'0 < ' if low == 0.0 else ''}low <= high, got {(lo, hi)}")
+    if wind_range[1] > MAX_WIND_SPEED:
+        raise ValueError(f"wind_range must stay <= {MAX_WIND_SPEED:g} m/s (U10), got {wind_range}")
     k_u, k_d, k_f, k_s = jax.random.split(key, 4)
     uniform = lambda k, lo, hi: jax.random.uniform(k, (batch,), jnp.float32, lo, hi)  # noqa: E731
     wind = uniform(k_u, *wind_range)
@@ -131,6 +183,7 @@ def sample_sea_states(
 __all__ = [
     "BANDS",
     "FETCH_M",
+    "MAX_WIND_SPEED",
     "PAPER_DIRECTIONS_DEG",
     "PRESETS",
     "SeaState",
