@@ -3,6 +3,7 @@
     python eval.py --controller locked|pid|feedforward|pid_ff|sac --trials paper|N [--json FILE] [--weights PATH]
                    [--lander scripted|classical|PATH] [--degrade none|visual|thermal|lidar] [--mission on|off]
                    [--seed S] [--warmup S] [--duration S] [--directions LO HI] [--sensors as-built|no-offset|ideal]
+                   [--fault none|imu-frozen|imu-delayed|imu-biased|gps-dropout]
                    [--rerun FILE.rrd] [--rerun-spawn] [--trial K] [--quiet]
 
 The mission (`--mission on`, the default; `nest_mjx.evaluation.mission`): every trial's sea
@@ -25,9 +26,11 @@ full circle, or in `--directions LO HI` deg) in one parallel call and prints per
 means with 95 % confidence intervals, then the same per sea state and quadrant (direction =
 where the waves travel, counter-clockwise from the bow; `nest_mjx.evaluation.report.QUADRANTS`).
 `--sensors` picks the simulator's sensor suite (`nest_mjx.sensors.suite.SENSOR_SUITES`,
-default as-built). `--json FILE` writes every trial, the summary and what produced them: the
-controller, the weights' path and SHA-256 (sac), sensor suite, trials, directions, seed, warm-up,
-duration, and the git commit (null outside a git work tree) and whether tracked files differed
+default as-built); `--fault` breaks it from the end of the warm-up on (`nest_mjx.sensors.faults`: both IMUs
+frozen, delayed 5 control steps or biased beyond their spec, or no GPS fix), inside the sensor models, so the
+controllers see only worse readings (default none). `--json FILE` writes every trial, the summary and what
+produced them: the controller, the weights' path and SHA-256 (sac), sensor suite, fault, trials, directions, seed,
+warm-up, duration, and the git commit (null outside a git work tree) and whether tracked files differed
 from it; a mission adds per trial its outcome, task version, lander and degradation, and
 per run the lander, its weights and SHA-256, the degradation and every number of the task.
 `--rerun FILE.rrd` (with `--mission off`) records trial K (`--trial K`, default the first of
@@ -52,7 +55,7 @@ from collections.abc import Sequence
 from tqdm import tqdm
 
 from nest_mjx.evaluation import report
-from nest_mjx.cli import MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed
+from nest_mjx.cli import FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 
 CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
@@ -135,6 +138,8 @@ def _parser() -> OneLineParser:
                              "(default 0 360: the full circle)")
     parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES, default="as-built",
                         help="the simulator's sensor suite (default as-built)")
+    parser.add_argument("--fault", choices=FAULT_NAMES, default="none",
+                        help="a sensor fault from the end of the warm-up on (default none)")
     parser.add_argument("--rerun", type=_rrd_path, metavar="FILE.rrd", help="record one trial (--trial) for rerun")
     parser.add_argument("--rerun-spawn", action="store_true", help="open a rerun viewer on the recorded trial")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -143,14 +148,14 @@ def _parser() -> OneLineParser:
     return parser
 
 
-def simulator(sensors: str):
-    """The simulator with the named sensor suite (imports jax and MuJoCo): the process's shared default one
-    where that is the default suite, so that its trials reuse compilations already made in the process."""
+def simulator(sensors: str, fault: str = "none", onset_s: float = 0.0):
+    """The simulator with the named sensor suite and fault from `onset_s` (imports jax and MuJoCo): the process's
+    shared default one where that is the default suite, so that its trials reuse compilations already made."""
     from nest_mjx.evaluation.trials import default_simulator
-    from nest_mjx.sensors.suite import SENSOR_SUITES
+    from nest_mjx.sensors.suite import with_fault
     from nest_mjx.sim.simulator import SimConfig, Simulator
 
-    config = SimConfig(sensors=SENSOR_SUITES[sensors])
+    config = SimConfig(sensors=with_fault(sensors, fault, onset_s))
     return default_simulator() if config == default_simulator().config else Simulator(config)
 
 
@@ -237,6 +242,10 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.sensors not in SENSOR_SUITES:
         parser.error(f"--sensors {args.sensors!r} is not in nest_mjx.sensors.suite.SENSOR_SUITES {tuple(SENSOR_SUITES)}")
+    from nest_mjx.sensors.faults import FAULTS
+
+    if args.fault not in FAULTS:
+        parser.error(f"--fault {args.fault!r} is not in nest_mjx.sensors.faults.FAULTS {tuple(FAULTS)}")
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
     # Finished trials with an ETA on stderr (off with --quiet or where stderr is no terminal).
     with tqdm(total=len(plan), unit="trial", desc=args.controller if lander_name is None else f"{args.controller}, {lander_name}",
@@ -246,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             results, landing, task = _fly(parser, args, plan, learned.get("stabiliser", args.controller), degrade,
                                           lander_name, loaded_lander, shown)
         else:
-            sim = simulator(args.sensors)
+            sim = simulator(args.sensors, args.fault, args.warmup)
             record = {} if recorded is None else {"trajectory_of": recorded}
             results, landing = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
                                                  warmup_s=args.warmup, scored_s=duration, sim=sim, **learned, **record,
@@ -255,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
 
     metrics, nonfinite = report.trial_metrics(results)
     records = report.trial_records(plan, metrics, args.controller, duration, args.sensors, landing)
+    sensors = args.sensors if args.fault == "none" else f"{args.sensors}, fault {args.fault}"
     summary = report.sea_state_summary(plan, metrics, nonfinite, landing)
     spec = ("the paper's 15 conditions" if args.trials == "paper"
             else f"{args.trials} random per sea state, directions {directions[0]:g}..{directions[1]:g} deg")
@@ -262,10 +272,10 @@ def main(argv: list[str] | None = None) -> int:
         note = LANDER_NOTES.get(lander_name, lander_path)
         default = "; the default: weights/lander.npz is absent" if args.lander is None and lander_path is None else ""
         print(f"controller {args.controller}, lander {lander_name} ({note}{default}), degrade {degrade}, "
-              f"sensors {args.sensors}: {len(plan)} trials ({spec}), seeds {plan.seeds[0]}..{plan.seeds[-1]}, "
+              f"sensors {sensors}: {len(plan)} trials ({spec}), seeds {plan.seeds[0]}..{plan.seeds[-1]}, "
               f"warmup {args.warmup:g} s, then the mission on landing task v{task.version}; cells are ours (paper)\n")
     else:
-        print(f"controller {args.controller}, sensors {args.sensors}: {len(plan)} trials ({spec}), "
+        print(f"controller {args.controller}, sensors {sensors}: {len(plan)} trials ({spec}), "
               f"seeds {plan.seeds[0]}..{plan.seeds[-1]}, warmup {args.warmup:g} s, scored {duration:g} s; "
               "cells are ours (paper)\n")
     if args.trials == "paper":
@@ -283,7 +293,7 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.json, "w", encoding="utf-8") as f:
             run = {"controller": args.controller, "weights": weights if policy is not None else None,
                    "weights_sha256": weights_sha256,
-                   "sensors": args.sensors,
+                   "sensors": args.sensors, "fault": args.fault,
                    "trials": args.trials, "directions_deg": None if args.trials == "paper" else list(directions),
                    "seed": args.seed, "warmup_s": args.warmup, "duration_s": duration,
                    "commit": commit, "commit_dirty": dirty}
@@ -357,7 +367,9 @@ def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan
     if degrade not in mission.DEGRADE_MODALITY:
         parser.error(f"--degrade {degrade!r} is not in nest_mjx.evaluation.mission.DEGRADE_MODALITY "
                      f"{tuple(mission.DEGRADE_MODALITY)}")
-    env = mission.mission_env(stabiliser, args.sensors, degrade, args.warmup)
+    from nest_mjx.sensors.suite import with_fault
+
+    env = mission.mission_env(stabiliser, with_fault(args.sensors, args.fault, args.warmup), degrade, args.warmup)
     if learned is None:
         lander = mission.reference_lander(lander_name, env)
     else:

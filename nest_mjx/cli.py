@@ -10,6 +10,8 @@ MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
 #: The names of `nest_mjx.sensors.suite.SENSOR_SUITES`, for `--sensors` before jax is imported
 #: (tests/test_eval_cli.py checks that the two agree; the scripts check again once it is loaded).
 SENSOR_SUITE_NAMES: tuple[str, ...] = ("as-built", "no-offset", "ideal")
+#: The names of `nest_mjx.sensors.faults.FAULTS`, for `eval.py --fault` before jax is imported (checked likewise).
+FAULT_NAMES: tuple[str, ...] = ("none", "imu-frozen", "imu-delayed", "imu-biased", "gps-dropout")
 
 
 class OneLineParser(argparse.ArgumentParser):

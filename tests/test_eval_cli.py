@@ -19,10 +19,11 @@ import pytest
 from scipy import stats
 
 import nest_mjx.evaluation
-from nest_mjx.cli import SENSOR_SUITE_NAMES
+from nest_mjx.cli import FAULT_NAMES, SENSOR_SUITE_NAMES
 from nest_mjx.evaluation import report
 from nest_mjx.evaluation.metrics import efficacy_pct, summarise, t_quantile
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
+from nest_mjx.sensors.suite import SENSOR_SUITES
 
 ROOT = Path(__file__).resolve().parent.parent
 TRIAL_KEYS = {
@@ -67,7 +68,8 @@ def fake_trials(monkeypatch: pytest.MonkeyPatch, eval_cli: types.ModuleType) -> 
         return {"mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest, "below_1deg_pct": below, "nonfinite": nonfinite}
 
     fake.run_trials = run_trials
-    monkeypatch.setattr(eval_cli, "simulator", lambda name: ("simulator", name))
+    monkeypatch.setattr(eval_cli, "simulator", lambda name, fault="none", onset_s=0.0: (
+        ("simulator", name) if fault == "none" else ("simulator", name, fault, onset_s)))
     monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.trials", fake)
     monkeypatch.setattr(nest_mjx.evaluation, "trials", fake, raising=False)
     return fake
@@ -160,7 +162,7 @@ def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -
     assert set(doc) == {"run", "trials", "summary"} and len(doc["trials"]) == 15
     run = dict(doc["run"])
     commit, dirty = run.pop("commit"), run.pop("commit_dirty")
-    assert run == {"controller": "pid", "weights": None, "weights_sha256": None, "sensors": "as-built",
+    assert run == {"controller": "pid", "weights": None, "weights_sha256": None, "sensors": "as-built", "fault": "none",
                    "trials": "paper", "directions_deg": None, "seed": 0, "warmup_s": 5.0, "duration_s": 30.0}
     assert commit == eval_cli.git_commit()[0] and dirty in (True, False, None)  # dirty: the tree may change meanwhile
     (call,) = fake_trials.calls
@@ -199,7 +201,8 @@ def test_json_records_what_produced_it(eval_cli, fake_trials, tmp_path: Path, mo
                     "--seed", "9", "--warmup", "3", "--duration", "7", "--sensors", "no-offset")
     assert doc["run"] == {
         "controller": "sac", "weights": str(weights), "weights_sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
-        "sensors": "no-offset", "trials": 2, "directions_deg": [0.0, 360.0], "seed": 9, "warmup_s": 3.0,
+        "sensors": "no-offset", "fault": "none", "trials": 2, "directions_deg": [0.0, 360.0], "seed": 9,
+        "warmup_s": 3.0,
         "duration_s": 7.0, "commit": "0123abc", "commit_dirty": True,
     }
 
@@ -411,9 +414,32 @@ def test_sensors_pick_the_named_suite(eval_cli, fake_trials, tmp_path: Path, cap
     assert capsys.readouterr().out.startswith("controller pid, sensors ideal:")
 
 
-def test_sensor_suite_names_are_the_suites(eval_cli) -> None:
-    from nest_mjx.sensors.suite import SENSOR_SUITES
+@pytest.mark.parametrize("fault", FAULT_NAMES[1:])
+def test_a_fault_breaks_the_sensors_from_the_end_of_the_warmup(eval_cli, fake_trials, fault: str, tmp_path: Path,
+                                                                 capsys) -> None:
+    doc = _run_json(eval_cli, tmp_path, *OFF, "--controller", "pid", "--sensors", "ideal", "--fault", fault,
+                    "--warmup", "7")
+    (call,) = fake_trials.calls
+    assert call["sim"] == ("simulator", "ideal", fault, 7.0)
+    assert doc["run"]["fault"] == fault and doc["run"]["sensors"] == "ideal"
+    assert capsys.readouterr().out.startswith(f"controller pid, sensors ideal, fault {fault}:")
 
+
+def test_the_mission_flies_on_the_faulty_sensors(eval_cli, fake_mission) -> None:
+    from nest_mjx.sensors.suite import with_fault
+
+    assert eval_cli.main(["--controller", "locked", "--fault", "gps-dropout", "--warmup", "9"]) == 0
+    (env,) = fake_mission.envs
+    assert env["sensors"] == with_fault("as-built", "gps-dropout", 9.0) and env["sensors"].fault.onset_s == 9.0
+
+
+def test_the_faulty_simulator_is_the_healthy_one_with_its_fault(eval_cli) -> None:
+    sim = eval_cli.simulator("no-offset", "imu-delayed", 40.0)
+    assert sim.config.sensors.imu == SENSOR_SUITES["no-offset"].imu and sim.config.sensors.fault.kind == "imu-delayed"
+    assert eval_cli.simulator("as-built", "none", 40.0) is eval_cli.simulator("as-built")  # the shared default one
+
+
+def test_sensor_suite_names_are_the_suites(eval_cli) -> None:
     assert SENSOR_SUITE_NAMES == tuple(SENSOR_SUITES)
     assert eval_cli.simulator("no-offset").config.sensors == SENSOR_SUITES["no-offset"]
 
@@ -481,7 +507,8 @@ def test_the_mission_is_the_default_and_fills_every_column(eval_cli, fake_missio
 
     doc = _run_json(eval_cli, tmp_path, "--controller", "pid", "--trials", "paper", "--warmup", "5")
     (call,) = fake_mission.calls
-    assert fake_mission.envs == [dict(stabiliser="pid", sensors="as-built", degrade="none", warmup_s=5.0)]
+    assert fake_mission.envs == [dict(stabiliser="pid", sensors=SENSOR_SUITES["as-built"], degrade="none",
+                                      warmup_s=5.0)]
     assert call["lander"] == ("reference", "classical")  # the default where weights/lander.npz is absent
     np.testing.assert_array_equal(call["seeds"], np.arange(15))  # the stabiliser trials' seeds
     run = doc["run"]
@@ -563,7 +590,8 @@ def test_wilson_interval() -> None:
 def test_degrade_builds_the_env_and_is_recorded(eval_cli, fake_mission, tmp_path: Path) -> None:
     doc = _run_json(eval_cli, tmp_path, "--controller", "locked", "--trials", "1", "--degrade", "thermal",
                     "--sensors", "ideal", "--seed", "4")
-    assert fake_mission.envs == [dict(stabiliser="locked", sensors="ideal", degrade="thermal", warmup_s=40.0)]
+    assert fake_mission.envs == [dict(stabiliser="locked", sensors=SENSOR_SUITES["ideal"], degrade="thermal",
+                                      warmup_s=40.0)]
     assert doc["run"]["degrade"] == "thermal" and all(r["degrade"] == "thermal" for r in doc["trials"])
     np.testing.assert_array_equal(fake_mission.calls[0]["seeds"], 4 + np.arange(3))
 

@@ -190,7 +190,8 @@ def _eval_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--trials": ["paper", 1, 3], "--json": [str(run / "eval.json")], "--seed": [0, 5], "--warmup": [0, 2.5],
         "--duration": [1], "--mission": ["on", "off"], "--lander": ["scripted", "classical"],
         "--degrade": ["none", "visual"], "--directions": [(0, 90), (-45, 45)], "--sensors": ["as-built", "ideal"],
-        "--rerun": [str(run / "trial.rrd")], "--rerun-spawn": [None], "--trial": [1, 2], "--quiet": [None],
+        "--fault": ["none", "imu-frozen", "gps-dropout"], "--rerun": [str(run / "trial.rrd")], "--rerun-spawn": [None],
+        "--trial": [1, 2], "--quiet": [None],
     }
     bad = {
         "--controller": ["lqr"], "--weights": [str(f["torn"]), str(root / "none.npz")],
@@ -198,7 +199,7 @@ def _eval_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--json": [str(root / "missing" / "e.json"), str(run), str(f["file"] / "e.json")],
         "--seed": [-1, MAX_SEED, "s"], "--warmup": [-1, "nan", "inf"], "--duration": [0, "-1", "nan"],
         "--mission": ["maybe"], "--lander": [str(root / "none.npz"), str(f["file"])], "--degrade": ["smoke"],
-        "--directions": [(90, 10), (0, 400), (0, "nan"), (0,)], "--sensors": ["perfect"],
+        "--directions": [(90, 10), (0, 400), (0, "nan"), (0,)], "--sensors": ["perfect"], "--fault": ["stuck"],
         "--rerun": [str(run / "trial.txt"), str(root / "missing" / "t.rrd")], "--trial": [0, "first"],
     }
     return good, bad

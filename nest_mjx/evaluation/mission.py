@@ -59,7 +59,7 @@ from nest_mjx.envs.landing import PARKED, NestLandingEnv
 from nest_mjx.evaluation.report import WARMUP_S
 from nest_mjx.evaluation.trials import CPU_CHUNK, SENSOR_STREAM, sea_states
 from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, RenderSuite
-from nest_mjx.sensors.suite import SENSOR_SUITES
+from nest_mjx.sensors.suite import SENSOR_SUITES, SensorSuite
 from nest_mjx.sim.simulator import SimConfig, SimState
 from nest_mjx.uav.outcome import LandingOutcome
 from nest_mjx.uav.task import LandingTask
@@ -151,22 +151,24 @@ def forced_suite(degrade: str, base: RenderSuite = RENDER_SUITES[RENDER_SUITE]) 
 
 def mission_env(
     stabiliser: str | tuple[Stabiliser, Any, Any],
-    sensors: str = "as-built",
+    sensors: str | SensorSuite = "as-built",
     degrade: str = "none",
     warmup_s: float = WARMUP_S,
     task: LandingTask | None = None,
 ) -> NestLandingEnv:
     """The landing env of a mission: the stabiliser (a baseline's name or `(fn, params, memory)`), the simulator's
-    sensor suite, the forced degradation, the trials' warm-up and `task` (default `TASK`); by name, built once."""
+    sensor suite (a `SENSOR_SUITES` name or the suite itself), the forced degradation, the trials' warm-up and
+    `task` (default `TASK`); by name, built once."""
     task = TASK if task is None else task
     if isinstance(stabiliser, str):
         return _named_env(stabiliser, sensors, degrade, float(warmup_s), task)
     return _env(stabiliser, sensors, degrade, warmup_s, task)
 
 
-def _env(stabiliser, sensors: str, degrade: str, warmup_s: float, task: LandingTask) -> NestLandingEnv:
+def _env(stabiliser, sensors: str | SensorSuite, degrade: str, warmup_s: float, task: LandingTask) -> NestLandingEnv:
+    suite = SENSOR_SUITES[sensors] if isinstance(sensors, str) else sensors
     return NestLandingEnv(stabiliser=stabiliser, task=task, suite=forced_suite(degrade),
-                          config=SimConfig(sensors=SENSOR_SUITES[sensors]), warmup_s=warmup_s)
+                          config=SimConfig(sensors=suite), warmup_s=warmup_s)
 
 
 _named_env = functools.lru_cache(maxsize=8)(_env)

@@ -7,8 +7,9 @@ a boxcar anti-alias filter, as a real IMU's digital low-pass does). Everything s
 from power-on (`init_sensors`): the filters level from their own accelerometers with a
 zero gyro-bias estimate, so an episode's first readings are sensor readings and the
 filters converge within the episode (`attitude_filter` has the schedule; the cost of
-that cold start is measured by `bench/cold_start.py`). Metrics never read these: they
-use ground truth.
+that cold start is measured by `bench/cold_start.py`). A suite may carry a fault
+(`nest_mjx.sensors.faults`, `with_fault`), applied to the raw samples before the filters.
+Metrics never read these: they use ground truth.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from nest_mjx.sensors.attitude_filter import (
     roll_pitch,
     roll_pitch_rates,
 )
+from nest_mjx.sensors.faults import FAULTS, FaultState, SensorFault, fault_apply, fault_init
 from nest_mjx.sensors.gps import GpsParams, GpsState, gps_init, gps_measure
 from nest_mjx.sensors.imu import ImuParams, ImuState, imu_init, imu_measure
 from nest_mjx.rotations import quat_to_mat, rpy_from_quat
@@ -52,6 +54,7 @@ class SensorState(NamedTuple):
     gps: GpsState
     vessel_vel: jax.Array  # (3,) world velocity at the last sample (for the accelerometer)
     platform_vel: jax.Array
+    fault: FaultState | None = None  # the suite's fault (`SensorSuite.fault`); None without one
 
 
 class Readings(NamedTuple):
@@ -84,6 +87,8 @@ class SensorSuite:
     #: (0 = the platform filter alone; `nest_mjx.sim.nest_attitude`). An estimator setting:
     #: the sensors stay as they are.
     encoder_weight: float = 0.7
+    #: A fault of the sensors (`nest_mjx.sensors.faults`; `eval.py --fault`), none as built.
+    fault: SensorFault = SensorFault()
 
 
 #: The named suites `eval.py --sensors` and `train.py --sensors` choose from: the sensors as
@@ -97,7 +102,15 @@ SENSOR_SUITES: dict[str, SensorSuite] = {
 }
 
 
-class _Samples(NamedTuple):
+def with_fault(name: str, fault: str = "none", onset_s: float = 0.0) -> SensorSuite:
+    """The named suite (`SENSOR_SUITES`) with the named fault (`faults.FAULTS`) from `onset_s` after power-on;
+    the named suite itself (equal, so its compilations are reused) for `none`."""
+    if fault == "none":
+        return SENSOR_SUITES[name]
+    return dataclasses.replace(SENSOR_SUITES[name], fault=dataclasses.replace(FAULTS[fault], onset_s=float(onset_s)))
+
+
+class Samples(NamedTuple):
     """One raw sample of every sensor (body-frame gyro rad/s and accelerometer m/s^2; GPS and compass)."""
 
     gyro_v: jax.Array
@@ -109,10 +122,15 @@ class _Samples(NamedTuple):
     heading: jax.Array
 
 
-def _sample(
+#: The samples each `SensorFault.device` acts on, in the order `fault_apply` takes them.
+_FAULTY = {"imu": ("gyro_v", "accel_v", "gyro_p", "accel_p"), "gps": ("gps_pos", "gps_vel")}
+
+
+def sample(
     state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
-) -> tuple[SensorState, _Samples]:
-    """Sample both IMUs and the GPS once, `dt` after the last sample (the filters are not touched)."""
+) -> tuple[SensorState, Samples]:
+    """Sample both IMUs and the GPS once, `dt` after the last sample, through the suite's fault (the filters are
+    not touched). `state.fault` None (power-on): the fault starts from this sample."""
     k_v, k_p, k_g = jax.random.split(key, 3)
     vessel_imu, gyro_v, accel_v = imu_measure(
         state.vessel_imu, k_v, suite.imu, vessel.omega_body, (vessel.vel - state.vessel_vel) / dt, vessel.quat, dt
@@ -122,13 +140,21 @@ def _sample(
     )
     yaw = rpy_from_quat(vessel.quat)[2]
     gps, gps_pos, gps_vel, heading = gps_measure(state.gps, k_g, suite.gps, vessel.pos, vessel.vel, yaw, dt)
+    samples = Samples(gyro_v, accel_v, gyro_p, accel_p, gps_pos, gps_vel, heading)
+    fault = state.fault
+    if suite.fault.device is not None:
+        names = _FAULTY[suite.fault.device]
+        clean = jnp.stack([getattr(samples, n) for n in names])
+        fault, faulty = fault_apply(suite.fault, fault_init(suite.fault, clean) if fault is None else fault, clean, dt)
+        samples = samples._replace(**dict(zip(names, faulty)))
     state = state._replace(
-        vessel_imu=vessel_imu, platform_imu=platform_imu, gps=gps, vessel_vel=vessel.vel, platform_vel=platform.vel
+        vessel_imu=vessel_imu, platform_imu=platform_imu, gps=gps, vessel_vel=vessel.vel, platform_vel=platform.vel,
+        fault=fault,
     )
-    return state, _Samples(gyro_v, accel_v, gyro_p, accel_p, gps_pos, gps_vel, heading)
+    return state, samples
 
 
-def _readings(state: SensorState, samples: _Samples, suite: SensorSuite) -> Readings:
+def _readings(state: SensorState, samples: Samples, suite: SensorSuite) -> Readings:
     """What the controllers see, from the filters' estimates and the latest raw samples."""
     vessel_att, platform_att = state.vessel_attitude, state.platform_attitude
     return Readings(
@@ -165,7 +191,7 @@ def init_sensors(
         vessel_vel=vessel.vel,
         platform_vel=platform.vel,
     )
-    state, samples = _sample(state, k_sample, vessel, platform, dt, suite)
+    state, samples = sample(state, k_sample, vessel, platform, dt, suite)
     state = state._replace(
         vessel_attitude=attitude_power_on(samples.gyro_v, samples.accel_v, samples.heading),
         platform_attitude=attitude_power_on(samples.gyro_p, samples.accel_p, samples.heading),
@@ -177,7 +203,7 @@ def sense(
     state: SensorState, key: jax.Array, vessel: BodyMotion, platform: BodyMotion, dt: float, suite: SensorSuite
 ) -> tuple[SensorState, Readings]:
     """Sample every sensor once (one control interval `dt` after the last sample) and update the filters."""
-    state, samples = _sample(state, key, vessel, platform, dt, suite)
+    state, samples = sample(state, key, vessel, platform, dt, suite)
     state = state._replace(
         vessel_attitude=attitude_update(state.vessel_attitude, samples.gyro_v, samples.accel_v, dt, suite.attitude),
         platform_attitude=attitude_update(state.platform_attitude, samples.gyro_p, samples.accel_p, dt, suite.attitude),
@@ -185,4 +211,5 @@ def sense(
     return state, _readings(state, samples, suite)
 
 
-__all__ = ["SENSOR_SUITES", "BodyMotion", "Readings", "SensorState", "SensorSuite", "init_sensors", "sense"]
+__all__ = ["SENSOR_SUITES", "BodyMotion", "Readings", "Samples", "SensorState", "SensorSuite", "init_sensors", "sample",
+           "sense", "with_fault"]
