@@ -210,6 +210,21 @@ def test_nonfinite_physics_is_flagged_per_env(still_water_run, still_chunk) -> N
     assert not finite_run.any()
 
 
+def test_physics_faults_are_flagged_and_leave_the_other_envs_bit_identical(still_water_run, still_chunk) -> None:
+    """Issue 17's physics faults, injected into the still-water envs before the first step (the run's compiled steps):
+    env 1 a NaN velocity, env 2 a huge force (1e30 N on the hull, held in qfrc_applied, which the simulator leaves as
+    it is). Both are flagged from the step they go non-finite on and stay flagged, while env 0 runs bit for bit as in
+    the still-water run without them."""
+    first, _, trace, _ = still_water_run
+    data = first.data.replace(qvel=first.data.qvel.at[1, 0].set(jnp.nan),
+                              qfrc_applied=first.data.qfrc_applied.at[2, 0].set(1e30))
+    _, (qpos, nonfinite) = still_chunk(first._replace(data=data))
+    nonfinite = np.asarray(nonfinite)
+    np.testing.assert_array_equal(np.asarray(qpos)[:, 0], np.asarray(trace)[:STILL_CHUNK, 0])
+    assert not nonfinite[:, 0].any() and nonfinite[:, 1].all() and nonfinite[-1, 2], nonfinite.tolist()
+    assert np.all(nonfinite[np.argmax(nonfinite[:, 2]):, 2])  # sticky once it happened
+
+
 def test_config_rejects_control_step_off_the_physics_grid() -> None:
     with pytest.raises(ValueError, match="control_dt"):
         SimConfig(control_dt=0.012)
