@@ -186,13 +186,40 @@ class LanderPolicy:
         np.savez(path, **self.arrays())
 
     def logits(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Action logits (..., A) for one observation dict or a batch of them (float32)."""
-        obs = {k: np.asarray(v, np.float32) for k, v in obs.items()}
-        return lander_logits(self.params, obs, self.spec, np)
+        """Action logits (..., A) for one observation dict or a batch of them (float32); TypeError or ValueError
+        naming the entry that is missing, not real numbers, of another shape or not finite (a NaN would come out
+        as action 0, the largest of NaN logits; a dropped modality's pixels too must be numbers)."""
+        return lander_logits(self.params, checked_observation(obs, self.spec), self.spec, np)
 
     def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
         """The action id(s): the largest logit."""
         return np.argmax(self.logits(obs), axis=-1)
+
+
+def checked_observation(obs: Mapping[str, Any], spec: LanderSpec) -> dict[str, np.ndarray]:
+    """The observation's entries the lander reads, as float32 arrays sharing their leading (batch) axes; TypeError or
+    ValueError naming the entry that does not fit `spec`."""
+    if not isinstance(obs, Mapping):
+        raise TypeError(f"observation must be a mapping of {(*MODALITIES, 'mask', 'nav')}, got {type(obs).__name__}")
+    shapes = {"rgb": spec.rgb_shape, "thermal": spec.thermal_shape, "lidar": spec.lidar_shape,
+              "mask": (len(MODALITIES),), "nav": (spec.nav_dim,)}
+    out, lead = {}, None
+    for key, shape in shapes.items():
+        if key not in obs:
+            raise ValueError(f"observation has no '{key}'")
+        value = np.asarray(obs[key])
+        if value.dtype.kind not in "fiub":
+            raise TypeError(f"observation '{key}' must be real numbers, got dtype {value.dtype}")
+        if value.ndim < len(shape) or value.shape[value.ndim - len(shape):] != shape:
+            raise ValueError(f"observation '{key}' has shape {value.shape}; expected (..., {', '.join(map(str, shape))})")
+        if lead is not None and value.shape[: value.ndim - len(shape)] != lead:
+            raise ValueError(f"observation '{key}' has batch shape {value.shape[: value.ndim - len(shape)]}; "
+                             f"the others have {lead}")
+        lead = value.shape[: value.ndim - len(shape)]
+        out[key] = value.astype(np.float32)
+        if not np.all(np.isfinite(out[key])):
+            raise ValueError(f"observation '{key}' has non-finite values")
+    return out
 
 
 def _header(spec: LanderSpec) -> dict[str, np.ndarray]:

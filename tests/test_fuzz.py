@@ -368,3 +368,56 @@ def test_observations_of_a_wrong_shape_or_not_finite_are_refused(policy, shape, 
                                         (np.zeros(10, complex), "real numbers")])
 def test_observations_that_are_no_numbers_are_refused(policy, obs, named) -> None:
     assert named in str(_refused(policy, obs))
+
+
+# ---------------------------------------------------------------- the numpy lander and the sea-state sampler
+
+
+@pytest.fixture(scope="module")
+def lander():
+    from agents.lander_inference import LanderPolicy, LanderSpec, weight_shapes
+
+    rng = np.random.default_rng(0)
+    weights = {k: rng.normal(0.0, 0.3, shape).astype(np.float32)
+               for k, shape in weight_shapes(LanderSpec(), 8, 8, 1, 4).items()}
+    return LanderPolicy.from_parts(LanderSpec(), weights | {"nav_mean": np.zeros(13, np.float32),
+                                                            "nav_std": np.ones(13, np.float32)})
+
+
+LANDER_OBS = {"rgb": (64, 64, 3), "thermal": (32, 32), "lidar": (16, 64), "mask": (3,), "nav": (13,)}
+BREAKS = ("none", "missing", "longer", "batch", "nan", "inf", "text")
+
+
+@FEW
+@given(key=st.sampled_from(sorted(LANDER_OBS)), how=st.sampled_from(BREAKS), batch=st.sampled_from([(), (2,)]),
+       at=st.integers(0, 10**6))
+def test_lander_observations_that_do_not_fit_are_refused_by_entry(lander, key, how, batch, at) -> None:
+    obs = {k: np.full(batch + shape, 0.5, np.float32) for k, shape in LANDER_OBS.items()}
+    if how == "missing":
+        del obs[key]
+    elif how == "longer":
+        obs[key] = np.zeros(batch + LANDER_OBS[key][:-1] + (LANDER_OBS[key][-1] + 1,), np.float32)
+    elif how == "batch":
+        obs[key] = np.zeros((3,) + LANDER_OBS[key], np.float32)
+    elif how == "text":
+        obs[key] = obs[key].astype(str)
+    elif how in ("nan", "inf"):
+        obs[key].flat[at % obs[key].size] = math.nan if how == "nan" else -math.inf
+    if how == "none":
+        actions = lander.act(obs)
+        assert actions.shape == batch and np.all((0 <= actions) & (actions < lander.action_count))
+        return
+    err = _refused(lander.act, obs)
+    assert f"'{key}'" in str(err) or (how == "batch" and "batch shape" in str(err)), (key, how, str(err))
+
+
+@pytest.mark.parametrize("args, named", [
+    ((0,), "batch"), ((2.5,), "batch"), ((True,), "batch"), ((2, (1.0, 50.0)), "wind_range"),
+    ((2, (4.0, 3.0)), "wind_range"), ((2, (1.0, 5.0), (0.0, math.nan)), "direction_range_deg"),
+    ((2, (1.0, 5.0), (90.0, 0.0)), "direction_range_deg"), ((2, (1.0, 5.0), (0.0, 90.0), (0.0, 1e5)), "fetch_range_m"),
+])  # fmt: skip
+def test_the_sea_state_sampler_names_a_bad_range(args, named) -> None:
+    from waves import sample_sea_states
+
+    assert named in str(_refused(sample_sea_states, KEY, *args))
+    assert sample_sea_states(KEY, 2, (1.0, 5.0), (-90.0, 90.0)).wind_speed.shape == (2,)
