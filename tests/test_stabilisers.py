@@ -12,6 +12,7 @@ the ratios measured 0.73-0.75, too close to any bar.)
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import jax
@@ -121,6 +122,29 @@ def test_trials_do_not_depend_on_batching(results, monkeypatch) -> None:
     assert finished == [2, 1]  # each chunk's real trials, as they finish (eval.py's progress bar)
     for key in ("mean_deck_tilt_deg", "mean_nest_tilt_deg"):
         np.testing.assert_allclose(chunked[key], results["locked"][key][:3], rtol=1e-3)
+
+
+def _pair(winds: np.ndarray) -> dict[str, np.ndarray]:
+    """run_trials of two locked trials in one chunk: the rollout compiled for test_trials_do_not_depend_on_batching."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(trials, "CPU_CHUNK", 2)
+        return run_trials("locked", winds, DIRECTIONS[:2], SEEDS[:2], warmup_s=WARMUP_S, scored_s=SCORED_S)
+
+
+@pytest.fixture(scope="module")
+def healthy_pair() -> dict[str, np.ndarray]:
+    return _pair(WINDS[:2])
+
+
+@pytest.mark.parametrize("fault, wind", [("non-finite", np.nan), ("huge force", 1e30)])
+def test_a_physics_fault_ends_its_trial_and_leaves_the_other_bit_identical(healthy_pair, fault: str, wind: float) -> None:
+    """Issue 17's physics faults in the evaluation's own run: trial 1's forces made non-finite (a NaN wind) or huge
+    (a 1e30 m/s wind: its drag and its waves past float32) from its first step. It is flagged and scored NaN (eval.py counts it `n/f`
+    and leaves it out of the means); trial 0 beside it is bit for bit the trial without it."""
+    faulty = _pair(np.array([WINDS[0], wind]))
+    assert faulty["nonfinite"].tolist() == [False, True] and not healthy_pair["nonfinite"].any()
+    for key in ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "below_1deg_pct"):
+        assert faulty[key][0] == healthy_pair[key][0] and math.isnan(faulty[key][1]), (fault, key)
 
 
 def test_levelling_setpoint_cancels_vessel_attitude() -> None:
