@@ -158,6 +158,28 @@ def test_buffer_holds_true_transitions_and_no_nonfinite_ones(edge_train):
     assert np.all(terminated[truncated] == 0.0)
 
 
+def test_healthy_envs_run_as_without_the_poisoned_ones_until_the_first_update():
+    """Issue 17's physics faults in training: 3 of 8 envs given a NaN state, which they step into and are reset from,
+    and the other 5 step for step as in the run without it until learning starts (the warm-up's actions are
+    random), nothing non-finite in the buffer; the first 40 of the 60 warm-up steps, in epochs of 20 (one compile)."""
+    config = dataclasses.replace(EDGE_CONFIG, steps_per_epoch=20, total_env_steps=8 * 60)
+    init_fn, epoch_fn = make_train(PointMass(config.num_envs, bound=1.5), config)
+    poisoned = init_fn()  # epoch_fn donates its state: each run starts from its own
+    poisoned = poisoned._replace(env_state=poisoned.env_state.replace(obs=poisoned.env_state.obs.at[:3, 0].set(jnp.nan)))
+    runs = []
+    for state in (poisoned, init_fn()):
+        trace = []
+        for _ in range(2):
+            state, _ = epoch_fn(state)
+            trace.append(np.asarray(state.env_state.obs))
+        runs.append((state, np.stack(trace)))
+    (faulty, faulty_obs), (clean, clean_obs) = runs
+    assert int(faulty.updates) == 0 and int(faulty.nonfinite_count) == 3 and int(clean.nonfinite_count) == 0
+    np.testing.assert_array_equal(faulty_obs[:, 3:], clean_obs[:, 3:])
+    assert np.all(np.isfinite(faulty_obs)) and not np.array_equal(faulty_obs[:, :3], clean_obs[:, :3])  # fresh starts
+    assert all(np.all(np.isfinite(x)) for x in jax.tree.leaves(jax.device_get(faulty.buffer.data)))
+
+
 def _leaves_equal(a: LoopState, b: LoopState) -> None:
     a_flat, b_flat = jax.tree_util.tree_flatten_with_path(a)[0], jax.tree.leaves(b)
     assert len(a_flat) == len(b_flat)
