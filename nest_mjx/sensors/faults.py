@@ -15,8 +15,9 @@ attitude filters, the low-level layers and every controller only ever see worse 
 - `gps-dropout`: no new GNSS fix (position and Doppler velocity held at the last fix before the
   onset, as an autopilot holds a stale fix); the compass goes on.
 
-Both IMUs fail alike: `SensorSuite.imu` is one part on both mounts. Left out: intermittent
-faults, faults of one axis, and any detection or fallback (none of the controllers has one).
+Both IMUs fail alike: `SensorSuite.imu` is one part on both mounts. The vessel's sensors only: the
+UAV's navigation sensors (`nest_mjx.uav.nav_sensors`) stay healthy. Left out: intermittent faults,
+faults of one axis, and any detection or fallback (none of the controllers has one).
 """
 
 from __future__ import annotations
