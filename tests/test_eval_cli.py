@@ -462,7 +462,7 @@ def test_progress_bar_on_a_terminal_unless_quiet(eval_cli, fake_trials, monkeypa
 
 # ---------------------------------------------------------------- the mission (bookkeeping, with a fake mission)
 
-MISSION_KEYS = TRIAL_KEYS | {"outcome", "task_version", "lander", "degrade"}
+MISSION_KEYS = TRIAL_KEYS | {"outcome", "task_version", "lander", "degrade", "touchdown_vertical_mps", "touchdown_horizontal_mps"}
 CODES = {"landed": 1, "crashed_water": 2, "crashed_hull": 3, "crashed_touchdown": 4, "lost": 5, "timed_out": 6}
 
 

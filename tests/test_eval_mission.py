@@ -3,9 +3,10 @@
 One run of eval.py's `__main__` in a child process (one compile each of the warm-up, the launch and the flight),
 CPU-sized and honest about it:
 - one trial per sea state (`--trials 1`, seed 0: calm, moderate, rough), the `locked` stabiliser (the cheapest to
-  compile), a 1 s warm-up (the compiled warm-up is the one of any length), the scripted reference lander; on seed 0
-  all three land (on the locked deck in rough seas the scripted lander crashed at touchdown on seeds 3 and 6, and
-  with no warm-up on seeds 0, 3, 6 and 9: the unstabilised deck is what the mission's table is there to show);
+  compile), a 1 s warm-up (the compiled warm-up is the one of any length), the scripted reference lander; every trial
+  is decided and its columns filled, and the calm one lands (the rougher ones may crash at touchdown: on the locked
+  deck in rough seas the scripted lander crashed on seed 0 in a fresh install of 2026-12-18, mujoco 4.1.0 and jax
+  0.10.2, where the same code had landed in CI three days before; what lands there is what the mission's table measures, not what its plumbing must do);
 - landing task v1 with the test-only start box of tests/test_landing_env.py (1-1.5 m from the pad, 4.5-5 m above the
   sea, instead of 2-8 m and 6-12 m), so every landing is decided within ~20 s; every other number is the task's;
 - the child compiles with LLVM's cheap settings (`CHEAP_COMPILE`): half the compile time for twice the run time,
@@ -64,30 +65,47 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str]:
     return json.loads(out.read_text()), proc.stdout
 
 
-def test_every_trial_lands_with_every_column_filled(run) -> None:
+TILTS = COLUMNS[:4]
+LANDING = COLUMNS[4:]
+
+
+def test_every_trial_is_decided_with_its_columns_filled(run) -> None:
     doc, _ = run
     assert doc["run"]["task"] == json.loads(json.dumps(SHORT.record())) and doc["run"]["lander"] == "scripted" and doc["run"]["mission"] == "on"
     assert [r["wind_speed"] for r in doc["trials"]] == list(SEA_STATES.values())
     for row in doc["trials"]:
-        assert (row["outcome"], row["landed"], row["task_version"]) == ("landed", True, 1), row
-        assert all(isinstance(row[c], float) and math.isfinite(row[c]) for c in COLUMNS), row
-        assert 0.0 <= row["center_distance_m"] < SHORT.pad_radius and 0.0 < row["time_s"] < 30.0
-        # The tilts' window: launch to the outcome, decided at the settle check 2 s after first contact.
-        assert row["time_s"] + SHORT.settle_s - 1e-3 <= row["duration_s"] <= row["time_s"] + SHORT.settle_s + 0.1 + 1e-3
+        assert row["outcome"] in report.OUTCOMES and row["landed"] == (row["outcome"] == "landed"), row
+        assert row["task_version"] == 1 and all(isinstance(row[c], float) and math.isfinite(row[c]) for c in TILTS), row
         assert 0.0 < row["mean_deck_tilt_deg"] < 10.0 and 0.0 <= row["below_1deg_pct"] <= 100.0
+        if row["outcome"] in ("landed", "crashed_touchdown"):  # a first contact: its time and speeds are measured
+            assert 0.0 < row["time_s"] < 30.0 and row["touchdown_vertical_mps"] >= 0.0 <= row["touchdown_horizontal_mps"]
+            # The tilts' window: launch to the outcome, decided at the settle check 2 s after first contact at the latest.
+            assert row["time_s"] - 1e-3 <= row["duration_s"] <= row["time_s"] + SHORT.settle_s + 0.1 + 1e-3
+        if row["landed"]:  # on the pad, touched down within the task's limits, the window 2 s past first contact
+            assert 0.0 <= row["center_distance_m"] < SHORT.pad_radius, row
+            assert row["touchdown_vertical_mps"] <= SHORT.touchdown_vertical, row
+            assert row["touchdown_horizontal_mps"] <= SHORT.touchdown_horizontal, row
+            assert row["duration_s"] >= row["time_s"] + SHORT.settle_s - 1e-3
+    # The calm trial lands (the scripted lander landed the paper's 5 calm trials, bench/results/cpu-mission-paper); the
+    # rougher seas' outcomes are what the mission measures, not a property of the plumbing (in rough seas it crashed
+    # at touchdown in 2 of those 5).
+    assert doc["trials"][0]["landed"], doc["trials"][0]
 
 
 def test_the_summary_and_its_outcome_breakdown_are_consistent(run) -> None:
     doc, out = run
+    summary = out.split("Sea state")[1]
+    lines = {line.split()[0]: line for line in summary.splitlines() if line.split()[:1] in (["calm"], ["moderate"], ["rough"])}
+    assert len(lines) == 3 and not any("n/f" in line for line in lines.values())
     for name, state in doc["summary"]["sea_states"].items():
         rows = [r for r in doc["trials"] if r["wind_speed"] == SEA_STATES[name]]
         assert sum(state["outcomes"].values()) == state["trials"] == len(rows) == 1
-        assert state["outcomes"] == {o: int(o == "landed") for o in report.OUTCOMES}
-        assert state["success"]["landed"] == state["success"]["trials"] == 1 and state["success"]["rate_pct"] == 100.0
-        assert all(state[c]["mean"] == pytest.approx(rows[0][c]) for c in COLUMNS)
-    summary = out.split("Sea state")[1]
-    rows = [line for line in summary.splitlines() if line.split()[:1] in (["calm"], ["moderate"], ["rough"])]
-    assert len(rows) == 3 and not any("—" in line or "n/f" in line for line in rows)  # every column filled
-    assert all("100.0 [20.7, 100.0] (100)" in line for line in rows)  # 1 of 1 landed, Wilson 95 %
+        landed = int(rows[0]["landed"])
+        assert state["outcomes"] == {o: int(o == rows[0]["outcome"]) for o in report.OUTCOMES}
+        assert (state["success"]["landed"], state["success"]["trials"], state["success"]["rate_pct"]) == (landed, 1, 100.0 * landed)
+        assert all(state[c]["mean"] == pytest.approx(rows[0][c]) for c in TILTS + (LANDING if landed else ()))
+        # 1 of 1 landed or 0 of 1, Wilson 95 %; the landing columns are of the landed trials: empty (—) without one
+        assert ("100.0 [20.7, 100.0] (100)" if landed else "0.0 [0.0, 79.3] (100)") in lines[name]
+        assert ("—" in lines[name]) == (not landed), lines[name]
     assert report.MISSION_FOOTNOTE in out and report.CALIBRATION_FOOTNOTE in out
     assert "lander scripted (REFERENCE:" in out

@@ -206,11 +206,14 @@ def launch(env: NestLandingEnv, sim: SimState, memory: Any, bad: jax.Array, sea)
     return jax.vmap(env.launch)(sim, memory, bad, keys)
 
 
+_VERDICT = ("outcome", "center_distance", "mission_time", "touchdown_speed", "nonfinite")  # the judge's, per trial
+
+
 def _record_init(state: State) -> dict[str, jax.Array]:
     """What a trial's verdict holds before its first decision."""
     zeros = jnp.zeros(state.done.shape, jnp.float32)
     return {"deck": zeros, "nest": zeros, "below": zeros, "samples": jnp.zeros(state.done.shape, jnp.int32),
-            **{k: state.info[k] for k in ("outcome", "center_distance", "mission_time", "nonfinite")}}
+            **{k: state.info[k] for k in _VERDICT}}
 
 
 @functools.partial(jax.jit, static_argnames=("env", "lander", "decisions"))
@@ -233,8 +236,7 @@ def fly(env: NestLandingEnv, lander: Lander, state: State, memory: Any, record: 
             "deck": record["deck"] + add(deck), "nest": record["nest"] + add(nest),
             "below": record["below"] + add((nest < one_deg).astype(jnp.float32)),
             "samples": record["samples"] + scored.astype(jnp.int32),
-            **{k: jnp.where(live, state.info[k], record[k]) for k in ("outcome", "center_distance", "mission_time",
-                                                                      "nonfinite")},
+            **{k: jnp.where(live[:, None] if k == "touchdown_speed" else live, state.info[k], record[k]) for k in _VERDICT},
         }
         return (state, memory, record), None
 
@@ -279,8 +281,9 @@ def run_missions(
     The tilt columns of `trials.run_trials` over the mission (`mean_deck_tilt_deg`,
     `mean_nest_tilt_deg`, `below_1deg_pct`, `nonfinite`), and `outcome` (int,
     `LandingOutcome`), `center_distance_m` (pad frame at the settle check; nan without
-    one), `time_s` (launch to first contact; nan without one), `window_s` (the scored
-    mission's length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided.
+    one), `time_s` (launch to first contact; nan without one), `touchdown_mps` ((T, 2) the
+    speed relative to the pad at first contact, along the pad's normal and across it: what
+    a `crashed_touchdown` exceeded; nan without contact), `window_s` (the scored mission's length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided.
     """
     try:
         hash(lander)
@@ -321,6 +324,7 @@ def run_missions(
         "outcome": np.asarray(out["outcome"], np.int64),
         "center_distance_m": nan_if_bad(out["center_distance"]),
         "time_s": nan_if_bad(out["mission_time"]),
+        "touchdown_mps": np.where(nonfinite[:, None], np.nan, np.asarray(out["touchdown_speed"], np.float64)),
         "window_s": np.asarray(out["samples"], np.float64) / env.task.decision_hz,
     }
 

@@ -65,12 +65,15 @@ class Landing:
 
     `outcome`: an `OUTCOMES` name, None where the physics went non-finite; `center_distance_m`
     (at the settle check) and `time_s` (launch to first contact): nan where there was none;
-    `window_s`: how long the mission's tilts were scored (launch to the outcome)."""
+    `window_s`: how long the mission's tilts were scored (launch to the outcome);
+    `touchdown_mps` ((T, 2)): the speed relative to the pad at first contact, along its normal
+    and across it (the task's limits: 1.0 and 0.5 m/s), nan where there was none."""
 
     outcome: Sequence[str | None]
     center_distance_m: np.ndarray
     time_s: np.ndarray
     window_s: np.ndarray
+    touchdown_mps: np.ndarray
     lander: str
     degrade: str
     task_version: int
@@ -197,6 +200,8 @@ def _landing_fields(landing: Landing, i: int) -> dict[str, object]:
     return {
         "center_distance_m": measured(landing.center_distance_m),
         "time_s": measured(landing.time_s),
+        "touchdown_vertical_mps": measured(landing.touchdown_mps[:, 0]),
+        "touchdown_horizontal_mps": measured(landing.touchdown_mps[:, 1]),
         "landed": None if outcome is None else outcome == "landed",
         "outcome": outcome,
         "task_version": int(landing.task_version),
