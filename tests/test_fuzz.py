@@ -163,6 +163,7 @@ def test_train_refuses_every_bad_combination_in_one_line_and_writes_nothing(
         raise Reached()
 
     monkeypatch.setattr(sys.modules["train"], "_train", run)
+    monkeypatch.syspath_prepend(str(ROOT))  # train.py imports eval.py's policy check when it checks --stabiliser
     flags, bad = data.draw(_flags(*_train_pools(folders)))
     before = _snapshot(folders["root"])
     outcome = _outcome("train.py", train_main, _argv(flags), capsys)
