@@ -86,7 +86,7 @@ def default_size(agent: str, gpu: bool) -> tuple[int, Callable[[int], int]]:
     """(default envs, envs -> default transitions) of an agent on a GPU or a CPU."""
     if agent == "stabiliser":
         return (1024, lambda envs: envs * 25_000) if gpu else (32, lambda envs: 40_000)
-    return (2048, lambda envs: envs * 2_400) if gpu else (16, lambda envs: 30_720)
+    return (2048, lambda envs: envs * 2_400) if gpu else (16, lambda envs: 20_480)
 
 
 def stabiliser_recipe(settings: dict) -> Recipe:
