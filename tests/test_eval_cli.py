@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import io
 
-import importlib.util
 import json
 import math
 import os
@@ -35,11 +34,8 @@ OFF = ("--mission", "off")  # the stabiliser alone, today's window and output (t
 
 
 @pytest.fixture(scope="module")
-def eval_cli() -> types.ModuleType:
-    spec = importlib.util.spec_from_file_location("eval_cli", ROOT / "eval.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def eval_cli(load_script) -> types.ModuleType:
+    return load_script("eval.py", "eval_cli")
 
 
 @pytest.fixture

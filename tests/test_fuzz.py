@@ -7,7 +7,6 @@ what is wrong. Derandomized hypothesis, few examples, so that CI cannot flake an
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import math
 import sys
@@ -176,11 +175,8 @@ def test_train_refuses_every_bad_combination_in_one_line_and_writes_nothing(
 
 
 @pytest.fixture(scope="module")
-def eval_cli() -> types.ModuleType:
-    spec = importlib.util.spec_from_file_location("eval_fuzz", ROOT / "eval.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def eval_cli(load_script) -> types.ModuleType:
+    return load_script("eval.py", "eval_fuzz")
 
 
 def _eval_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:

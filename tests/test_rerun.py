@@ -4,7 +4,6 @@ reader (`rerun.chunk.RrdReader`) finds whole; bad input exits 2; nothing but the
 from __future__ import annotations
 
 import ast
-import importlib.util
 import json
 import subprocess
 import sys
@@ -26,16 +25,14 @@ ARGS = ["--controller", "locked", "--trials", "2", "--warmup", str(WARMUP_S), "-
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory: pytest.TempPathFactory) -> types.SimpleNamespace:
+def recorded(tmp_path_factory: pytest.TempPathFactory, load_script) -> types.SimpleNamespace:
     """eval.py --rerun on trial 5, with what run_trials returned to it and the recording's chunks by entity."""
     from rerun.chunk import RrdReader
 
     from nest_mjx.evaluation import trials
 
     folder = tmp_path_factory.mktemp("rerun")
-    spec = importlib.util.spec_from_file_location("eval_cli", ROOT / "eval.py")
-    eval_cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(eval_cli)
+    eval_cli = load_script("eval.py", "eval_cli")
     returned = {}
     with pytest.MonkeyPatch.context() as patch:
         run = trials.run_trials

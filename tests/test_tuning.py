@@ -3,9 +3,7 @@ rough tuning sea is asked in tests/test_stabilisers.py, inside its one compiled 
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
-import pathlib
 
 import numpy as np
 import pytest
@@ -13,15 +11,10 @@ import pytest
 from nest_mjx.control.stabilisers import GAINS_TYPES, baseline, tuned_gains_record
 from nest_mjx.evaluation.trials import CONTROLLERS, default_simulator
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(scope="module")
-def tuner():
-    spec = importlib.util.spec_from_file_location("tune_baselines", ROOT / "bench" / "tune_baselines.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def tuner(load_script):
+    return load_script("bench/tune_baselines.py", "tune_baselines")
 
 
 def test_defaults_are_the_tuned_json() -> None:
