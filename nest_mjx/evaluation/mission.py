@@ -236,7 +236,8 @@ def fly(env: NestLandingEnv, lander: Lander, state: State, memory: Any, record: 
             "deck": record["deck"] + add(deck), "nest": record["nest"] + add(nest),
             "below": record["below"] + add((nest < one_deg).astype(jnp.float32)),
             "samples": record["samples"] + scored.astype(jnp.int32),
-            **{k: jnp.where(live[:, None] if k == "touchdown_speed" else live, state.info[k], record[k]) for k in _VERDICT},
+            **{k: jnp.where(live.reshape(live.shape + (1,) * (record[k].ndim - 1)), state.info[k], record[k])
+               for k in _VERDICT},
         }
         return (state, memory, record), None
 
@@ -283,7 +284,8 @@ def run_missions(
     `LandingOutcome`), `center_distance_m` (pad frame at the settle check; nan without
     one), `time_s` (launch to first contact; nan without one), `touchdown_mps` ((T, 2) the
     speed relative to the pad at first contact, along the pad's normal and across it: what
-    a `crashed_touchdown` exceeded; nan without contact), `window_s` (the scored mission's length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided.
+    a `crashed_touchdown` exceeded; nan without contact), `window_s` (the scored mission's
+    length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided.
     """
     try:
         hash(lander)

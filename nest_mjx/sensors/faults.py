@@ -29,8 +29,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from nest_mjx.sensors.imu import STANDARD_GRAVITY
+
 _DEG = math.pi / 180.0
-_G0 = 9.80665
 KINDS = ("none", "imu-frozen", "imu-delayed", "imu-biased", "gps-dropout")
 
 
@@ -43,7 +44,7 @@ class SensorFault:
     onset_s: float = 0.0  # after power-on
     delay_steps: int = 5  # imu-delayed
     gyro_bias: float = 2.0 * _DEG  # imu-biased, rad/s on body x and y
-    accel_bias: float = 30e-3 * _G0  # imu-biased, m/s^2 on body x and y
+    accel_bias: float = 30e-3 * STANDARD_GRAVITY  # imu-biased, m/s^2 on body x and y
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

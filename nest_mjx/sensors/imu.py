@@ -31,7 +31,7 @@ from waves import GRAVITY
 
 Array = jax.Array
 
-_G0 = 9.80665  # standard gravity, for datasheet "mg" and "ug" units
+STANDARD_GRAVITY = 9.80665  # m/s^2, for datasheet "mg" and "ug" units
 _DEG = math.pi / 180.0
 
 
@@ -67,8 +67,8 @@ class ImuParams:
     gyro_turn_on_sigma: float = 0.5 * _DEG
     gyro_bias_walk: float = 2.0e-4 * _DEG
     gyro_bias_tau: float = 1000.0
-    accel_noise_density: float = 200e-6 * _G0
-    accel_turn_on_sigma: float = 3e-3 * _G0
+    accel_noise_density: float = 200e-6 * STANDARD_GRAVITY
+    accel_turn_on_sigma: float = 3e-3 * STANDARD_GRAVITY
     accel_bias_walk: float = 1.3e-4
     accel_bias_tau: float = 300.0
     gravity: float = GRAVITY
