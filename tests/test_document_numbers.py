@@ -242,6 +242,24 @@ def test_readme_and_docstrings_quote_the_hull_gap(hull_record) -> None:
                 -gap["roll"]["period_pct"]])
 
 
+MISSION_RECORDS = ROOT / "bench" / "results" / "cpu-mission-paper"
+MISSION_ROWS = {"classical": "classical (thermal marker + LiDAR)", "scripted": "scripted (ground truth, the reference)"}
+
+
+@pytest.mark.parametrize("lander", sorted(MISSION_ROWS))
+def test_the_mission_table_is_its_record(lander: str) -> None:
+    """BENCHMARKS.md's whole-mission row of a reference lander (landed, center distance, time and Nest tilt, calm /
+    moderate / rough) and README's landed counts are the summary of the `eval.py --json` record beside them."""
+    seas = json.loads((MISSION_RECORDS / f"sac_{lander}.json").read_text())["summary"]["sea_states"]
+    triple = r" / ".join([NUMBER] * 3)
+    pattern = (rf"\| {re.escape(MISSION_ROWS[lander])} \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|")
+    landed = [seas[s]["success"]["landed"] for s in PRESETS]
+    values = [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
+    _check("BENCHMARKS.md", pattern, landed + values)
+    readme = {"classical": rf"the classical lander lands {triple} of the 5", "scripted": rf"the scripted reference {triple},"}
+    _check("README.md", readme[lander], landed)
+
+
 def test_the_parser_refuses_a_drifted_number() -> None:
     assert _agrees("0.95", 0.9452) and _agrees("69.7", 69.68) and _agrees("-15", -15.4)
     assert not _agrees("98.0", 69.68) and not _agrees("2.19", 2.42) and not _agrees("0.95", 0.9562)

@@ -68,6 +68,9 @@ LEAD_S = 0.6  # s: the offset is judged where it will be, given the relative vel
 FAST_BEYOND = 0.5  # m of predicted offset along an axis: coarse moves beyond, fine moves within
 FLARE_HEIGHT = 1.0  # m of feet above the pad: below it, descend slowly
 TOUCHDOWN_LIMIT = 0.8  # m/s: descend slowly only while its speed plus the pad's climb rate stay below this
+COMMIT_HEIGHT = 0.1  # m of feet above the pad: below it, over the pad's middle, the descent is no longer given up
+COMMIT_RADIUS = 0.3  # m from the pad centre within which a commit holds (feet ~0.2 m out: all on the 0.5 m pad)
+PRESS_HEIGHT = 0.06  # m of feet above the pad: below it, committed, the fast descent presses the feet down
 
 
 def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slow: str) -> jax.Array:
@@ -83,8 +86,13 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     Move over the pad (the axis with the larger predicted offset first, coarse far away,
     fine near), descend once within a cone of tolerance (0.15 m + 10 % of the height), fast
     down to `FLARE_HEIGHT` and slowly below it, holding instead while the pad climbs so
-    fast that a slow descent would touch down harder than `TOUCHDOWN_LIMIT`. On the pad it
-    keeps commanding the slow descent, which lets the flight controller spool down.
+    fast that a slow descent would touch down harder than `TOUCHDOWN_LIMIT`. Within
+    `COMMIT_HEIGHT` over the pad's middle, and on the pad, it commits: it descends whatever
+    the pad does, fast within `PRESS_HEIGHT`, so that the rotors' thrust falls and the feet
+    carry the UAV's weight, which the flight controller's land detector needs to spool
+    down. Measured on the rough paper trials (CPU, SAC deck): a move command there tilts
+    a UAV standing on one foot in the wind and lifts it off, and the slow descent presses
+    too lightly on a heaving pad for the detector.
     """
     predicted = offset - LEAD_S * rel_vel
     tolerance = 0.15 + 0.1 * jnp.maximum(height, 0.0)
@@ -98,8 +106,9 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     slow_ok = -ACTIONS[ACTION_IDS["descend_slow"]][1][2] + jnp.maximum(pad_climb, 0.0) < TOUCHDOWN_LIMIT
     down = jnp.where(height > FLARE_HEIGHT, ACTION_IDS["descend"],
                      jnp.where(slow_ok, ACTION_IDS["descend_slow"], ACTION_IDS["hold"]))
-    on_pad = height < 0.03
-    return jnp.where(on_pad, ACTION_IDS["descend_slow"], jnp.where(aligned, down, move)).astype(jnp.int32)
+    committed = (height < 0.03) | ((height < COMMIT_HEIGHT) & (jnp.linalg.norm(offset) < COMMIT_RADIUS))
+    press = jnp.where(height < PRESS_HEIGHT, ACTION_IDS["descend"], ACTION_IDS["descend_slow"])
+    return jnp.where(committed, press, jnp.where(aligned, down, move)).astype(jnp.int32)
 
 
 def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
