@@ -15,7 +15,7 @@ from nest_mjx.sim.low_level import LowLevelParams
 from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
 from nest_mjx.sensors.suite import SensorSuite
 from nest_mjx.sim.nest_attitude import platform_rp_through_hull
-from nest_mjx.sim.simulator import SimConfig, SimState, Simulator, locked_command
+from nest_mjx.sim.simulator import DIVERGED_SPEED, SimConfig, SimState, Simulator, locked_command
 from nest_mjx.evaluation.trials import sea_states
 from nest_mjx.vessel.mjcf import VesselConfig
 
@@ -223,6 +223,18 @@ def test_physics_faults_are_flagged_and_leave_the_other_envs_bit_identical(still
     np.testing.assert_array_equal(np.asarray(qpos)[:, 0], np.asarray(trace)[:STILL_CHUNK, 0])
     assert not nonfinite[:, 0].any() and nonfinite[:, 1].all() and nonfinite[-1, 2], nonfinite.tolist()
     assert np.all(nonfinite[np.argmax(nonfinite[:, 2]):, 2])  # sticky once it happened
+
+
+def test_a_finite_blow_up_is_flagged_as_a_non_finite_one(still_water_run, still_chunk) -> None:
+    """A huge force that stays finite (1e7 N held on env 2's 1165 kg hull: 160-480 m/s within the chunk, measured, every
+    number finite) is flagged from its first step, since no body moves past `DIVERGED_SPEED`; env 0 runs as alone."""
+    first, _, trace, _ = still_water_run
+    final, (qpos, nonfinite) = still_chunk(first._replace(data=first.data.replace(
+        qfrc_applied=first.data.qfrc_applied.at[2, 0].set(1e7))))
+    assert np.isfinite(np.asarray(final.data.qpos[2])).all() and np.isfinite(np.asarray(final.data.qvel[2])).all()
+    assert np.abs(np.asarray(final.data.qvel[2])).max() > DIVERGED_SPEED
+    assert np.asarray(nonfinite)[:, 2].all() and not np.asarray(nonfinite)[:, :2].any()
+    np.testing.assert_array_equal(np.asarray(qpos)[:, 0], np.asarray(trace)[:STILL_CHUNK, 0])
 
 
 def test_config_rejects_control_step_off_the_physics_grid() -> None:

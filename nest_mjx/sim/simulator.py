@@ -11,6 +11,9 @@ One control step (default 50 Hz) of every env, as `Simulator.step_one` reads:
      pose, plus the optional payload's own step (the UAV: its systems and forces,
      `SimConfig.payload`), into `xfrc_applied`; `mjx.step`;
   4. the sensors sample once and the filters update.
+A step whose physics went non-finite, or finite but past `DIVERGED_SPEED` in any degree
+of freedom (a blow-up that has not yet overflowed float32: no body of the model moves so
+fast), is flagged `nonfinite`: the env must reset, and its step is never learnt from.
 Everything is a pure function of `SimState`; `Simulator.reset` and `Simulator.step`
 take and return batched states (leading env axis) and are jit-compatible.
 """
@@ -42,6 +45,10 @@ from nest_mjx.sim.low_level import (
 from nest_mjx.vessel.mjcf import vessel_model
 from waves import SeaState, WaveField, WaveSpectrum, field_at, make_spectrum, sample_height, wrap_time
 
+#: m/s or rad/s in any generalised velocity: past it the physics has blown up (the vessel holds station at a few m/s
+#: at most, the UAV flies at under 20 m/s, a Nest leg strokes at under 1 m/s, nothing spins at 100 rad/s).
+DIVERGED_SPEED = 100.0
+
 
 class SimState(NamedTuple):
     """The complete state of one env (batched: a leading env axis on every leaf)."""
@@ -56,7 +63,7 @@ class SimState(NamedTuple):
     sensors: SensorState
     readings: Readings
     key: jax.Array
-    nonfinite: jax.Array  # () bool: the physics went non-finite this step (the env must reset)
+    nonfinite: jax.Array  # () bool: the physics went non-finite or diverged this step (the env must reset)
     payload: Any = None  # the payload's state (`SimConfig.payload`), None without one
 
 
@@ -146,7 +153,7 @@ class Simulator:
         sensors, readings = sense(
             state.sensors, k_sense, self.layout.hull_motion(data), self.layout.plate_motion(data), cfg.control_dt, cfg.sensors
         )
-        finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+        healthy = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.abs(data.qvel) < DIVERGED_SPEED)  # NaN fails it too
         return state._replace(
             data=data,
             time=wrap_time(state.time + cfg.control_dt, cfg.grid),
@@ -156,7 +163,7 @@ class Simulator:
             sensors=sensors,
             readings=self._fused(readings, sensors, data),
             key=key,
-            nonfinite=~finite,
+            nonfinite=~healthy,
             payload=payload,
         )
 
@@ -202,4 +209,4 @@ class Simulator:
         return jax.vmap(self.step_one)(state, command)
 
 
-__all__ = ["Command", "Payload", "SimConfig", "SimState", "Simulator", "locked_command"]
+__all__ = ["DIVERGED_SPEED", "Command", "Payload", "SimConfig", "SimState", "Simulator", "locked_command"]
