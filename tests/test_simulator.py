@@ -22,22 +22,21 @@ from nest_mjx.vessel.mjcf import VesselConfig
 NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
 STILL = SimConfig(low_level=NO_HOLD)
 UNDAMPED = SimConfig(low_level=NO_HOLD, damping=DampingParams(linear=(0.0,) * 6, quadratic=(0.0,) * 6))
-#: XLA's cheap compile, for programs compiled here and run for a moment (the still-water builders and steps):
-#: about 40 % less compile time for about 3 x slower code.
+#: XLA's cheap compile, for programs compiled here and run for a moment (the resets, the still-water builders and
+#: steps): about 40 % less compile time for about 3 x slower code.
 CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 def _still_water(sim: Simulator, poses: list[tuple[np.ndarray, np.ndarray]]) -> SimState:
     """Envs on flat water with no wind (wave amplitudes zeroed), hulls placed at the given poses (compiled: op by op
-    it takes twice as long)."""
+    it takes twice as long; one vmapped placement, not one per pose: half the compile time)."""
 
     def build() -> SimState:
         sea = sea_states(np.full(len(poses), 1e-3), np.zeros(len(poses)), np.arange(len(poses)))
         state = sim.reset(jax.random.PRNGKey(0), sea)
         state = state._replace(spectrum=jax.tree.map(jnp.zeros_like, state.spectrum)._replace(tile=state.spectrum.tile))
-        envs = [sim.place_hull(jax.tree.map(lambda x: x[i], state), jnp.asarray(p, jnp.float32), jnp.asarray(q, jnp.float32))
-                for i, (p, q) in enumerate(poses)]
-        return jax.tree.map(lambda *xs: jnp.stack(xs), *envs)
+        pos, quat = (jnp.asarray(np.stack(x), jnp.float32) for x in zip(*poses))
+        return jax.vmap(sim.place_hull)(state, pos, quat)
 
     return jax.jit(build, compiler_options=CHEAP_COMPILE)()
 
@@ -135,7 +134,16 @@ def _rough_seas():
     return sea_states(np.full(4, 6.0), np.array([0.0, 30.0, 60.0, 90.0]), 10 + np.arange(4))
 
 
-DECK_WARMUP, DECK_SCORED = 500, 1000  # the deck-tilt convergence window: 10 s warm-up, then 20 s
+def _rough_resets(sims: tuple[Simulator, ...]) -> tuple[SimState, ...]:
+    """Each simulator's envs in the rough seas at power-on (one program, cheaply compiled: it runs once)."""
+    return jax.jit(lambda: tuple(sim.reset(jax.random.PRNGKey(3), _rough_seas()) for sim in sims),
+                   compiler_options=CHEAP_COMPILE)()
+
+
+# The deck-tilt convergence window: 5 s warm-up, then 10 s. Half dt and the refined mesh measured 0.03 % and 0.12 %
+# from the default deck tilt over it (CPU), against 0.05 % and 0.11 % over 10 s + 20 s: the limit is 5 %.
+DECK_WARMUP, DECK_SCORED = 250, 500
+HALF_DT, FINE_MESH = SimConfig(vessel=VesselConfig(timestep=0.0025)), SimConfig(vessel=VesselConfig(hull_mesh_refine=2))
 
 
 def _mean_deck_tilt_deg(deck: np.ndarray) -> float:
@@ -143,27 +151,19 @@ def _mean_deck_tilt_deg(deck: np.ndarray) -> float:
     return float(np.degrees(np.mean(deck[DECK_WARMUP : DECK_WARMUP + DECK_SCORED])))
 
 
-def _locked_deck_tilt(config: SimConfig) -> float:
-    """`_mean_deck_tilt_deg` of a locked run of `config` in the rough seas, from the rough run's power-on."""
-    sim = Simulator(config)
-    state = jax.jit(sim.reset)(jax.random.PRNGKey(3), _rough_seas())
-    _, deck = _locked_scan(sim, state, DECK_WARMUP + DECK_SCORED, lambda s: jax.vmap(sim.tilts)(s)[0])
-    return _mean_deck_tilt_deg(np.asarray(deck))
-
-
-def test_deck_tilt_converged_in_time_step_and_mesh(rough_run) -> None:
-    base = _mean_deck_tilt_deg(rough_run[3])  # the default settings: the rough run's own deck
-    half_dt = _locked_deck_tilt(SimConfig(vessel=VesselConfig(timestep=0.0025)))
-    fine_mesh = _locked_deck_tilt(SimConfig(vessel=VesselConfig(hull_mesh_refine=2)))
+def test_deck_tilt_converged_in_time_step_and_mesh(rough_runs) -> None:
+    base = _mean_deck_tilt_deg(rough_runs["default"][3])  # the default settings: the rough run's own deck
+    half_dt, fine_mesh = (_mean_deck_tilt_deg(rough_runs[name]) for name in ("half_dt", "fine_mesh"))
     assert abs(half_dt - base) < 0.05 * base
     assert abs(fine_mesh - base) < 0.05 * base
 
 
 @pytest.fixture(scope="module")
-def rough_run():
-    """40 s of the default simulator in four rough seas: attitude estimate vs truth, position, deck tilt."""
-    sim = Simulator()
-    state = jax.jit(sim.reset)(jax.random.PRNGKey(3), _rough_seas())
+def rough_runs() -> dict[str, object]:
+    """The locked runs in the four rough seas from power-on, compiled as one program (a third less compile time than a
+    program each, CPU). "default": 40 s of the default simulator: attitude estimate vs truth, position, deck tilt;
+    "half_dt", "fine_mesh": DECK_WARMUP + DECK_SCORED steps of HALF_DT and of FINE_MESH: deck tilt."""
+    sims = sim, half_dt, fine_mesh = Simulator(), Simulator(HALF_DT), Simulator(FINE_MESH)
 
     def plate_errors(s: SimState) -> jax.Array:
         """Plate roll/pitch error of: its own filter, the fused reading, the through-hull path on the true hull."""
@@ -177,8 +177,22 @@ def rough_run():
         truth = jax.vmap(rpy_from_quat)(s.data.qpos[:, 3:7])[:, :2]
         return s.readings.vessel_rp - truth, jax.vmap(plate_errors)(s), s.data.qpos[:, :2], jax.vmap(sim.tilts)(s)[0]
 
-    _, (error, plate, xy, deck) = _locked_scan(sim, state, 2000, record)
-    return np.degrees(np.asarray(error)), np.degrees(np.asarray(plate)), np.asarray(xy), np.asarray(deck)
+    def runs(states: tuple[SimState, ...]):
+        deck = lambda what_if: lambda s: jax.vmap(what_if.tilts)(s)[0]  # noqa: E731
+        steps = DECK_WARMUP + DECK_SCORED
+        return (_locked_scan(sim, states[0], 2000, record)[1],
+                _locked_scan(half_dt, states[1], steps, deck(half_dt))[1],
+                _locked_scan(fine_mesh, states[2], steps, deck(fine_mesh))[1])
+
+    (error, plate, xy, deck), half_dt_deck, fine_mesh_deck = jax.device_get(jax.jit(runs)(_rough_resets(sims)))
+    return {"default": (np.degrees(error), np.degrees(plate), xy, deck),
+            "half_dt": half_dt_deck, "fine_mesh": fine_mesh_deck}
+
+
+@pytest.fixture(scope="module")
+def rough_run(rough_runs):
+    """40 s of the default simulator in four rough seas: attitude estimate vs truth (deg), position, deck tilt (rad)."""
+    return rough_runs["default"]
 
 
 def test_vessel_attitude_filter_error_in_rough_sea(rough_run) -> None:
