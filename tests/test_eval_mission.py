@@ -9,7 +9,7 @@ CPU-sized and honest about it:
   0.10.2, where the same code had landed in CI three days before; what lands there is what the mission's table measures, not what its plumbing must do);
 - landing task v1 with the test-only start box of tests/test_landing_env.py (1-1.5 m from the pad, 4.5-5 m above the
   sea, instead of 2-8 m and 6-12 m), so every landing is decided within ~20 s; every other number is the task's;
-- the child compiles with LLVM's cheap settings (`CHEAP_COMPILE`): half the compile time for twice the run time,
+- the child compiles with LLVM's cheap settings (conftest's CHEAP_COMPILE): half the compile time for twice the run time,
   which here is the better trade (the three programs' XLA compile, 70 s instead of 186 s on 2 shared cores);
   with the session's persistent compilation cache, as tests/test_train_cli.py's children.
 The bookkeeping around it (flags, JSON, Wilson intervals, the outcome table, the learned lander's plug) is tested
@@ -21,12 +21,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import child_env
 
 from nest_mjx.evaluation import report
 from nest_mjx.evaluation.paper import SEA_STATES
@@ -35,7 +35,6 @@ from nest_mjx.uav.task import LandingTask
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
 COLUMNS = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct", "center_distance_m", "time_s")
-CHEAP_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
 #: eval.py run as `python eval.py ARGS`, the mission's task swapped for the short one first.
 CHILD = f"""
 import runpy, sys
@@ -50,16 +49,11 @@ runpy.run_path("eval.py", run_name="__main__")
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str]:
     """(the JSON, stdout) of `eval.py --controller locked --trials 1 --lander scripted --warmup 1` on the short task."""
-    import jax
-
     out = tmp_path_factory.mktemp("mission") / "mission.json"
-    cache = {"JAX_COMPILATION_CACHE_DIR": os.path.abspath(jax.config.jax_compilation_cache_dir),
-             "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": str(jax.config.jax_persistent_cache_min_compile_time_secs),
-             "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {CHEAP_COMPILE}".strip()}
     proc = subprocess.run(
         [sys.executable, "-c", CHILD, "--controller", "locked", "--trials", "1", "--lander", "scripted", "--warmup", "1",
          "--json", str(out), "--quiet"],
-        cwd=ROOT, capture_output=True, text=True, timeout=900, env=os.environ | cache,
+        cwd=ROOT, capture_output=True, text=True, timeout=900, env=child_env(cheap=True),
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(out.read_text()), proc.stdout

@@ -264,7 +264,7 @@ not_numbers = st.sampled_from([None, "abc", [1.0, None], {"u": 4.0}, object()])
 @given(u=st.one_of(numbers, not_numbers), direction=st.one_of(numbers, not_numbers), oc=st.one_of(numbers, not_numbers))
 def test_sea_state_parameters_are_accepted_in_range_else_refused_by_name(u, direction, oc) -> None:
     lo, hi = OMEGA_C_RANGE
-    given = {"wind_speed": (u, lambda x: 0 < x <= MAX_WIND_SPEED), "wind_direction_deg": (direction, math.isfinite),
+    given = {"wind_speed": (u, lambda x: 0 <= x <= MAX_WIND_SPEED), "wind_direction_deg": (direction, math.isfinite),
              "omega_c": (oc, lambda x: lo - 1e-6 <= x <= hi + 1e-6)}
     if oc is None:  # the default: the fetch-limited sea of the wind
         del given["omega_c"]

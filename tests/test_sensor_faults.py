@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import child_env
 
 from nest_mjx import rotations as rot
 from nest_mjx.cli import FAULT_NAMES
@@ -23,7 +23,6 @@ from nest_mjx.sensors import suite as sensing
 from nest_mjx.sensors.faults import FAULTS, SensorFault
 
 ROOT = Path(__file__).resolve().parent.parent
-CHEAP_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"  # a 0.3 s run
 DT, STEPS, ONSET = 0.02, 40, 20  # control steps; the fault starts at sample ONSET (0: the power-on sample)
 AT = ONSET - 1  # the first faulty sample's index in `_samples`, which starts after the power-on sample
 IMU = ("gyro_v", "accel_v", "gyro_p", "accel_p")
@@ -130,12 +129,9 @@ def test_eval_runs_a_fault_end_to_end(tmp_path: Path) -> None:
     """`eval.py --fault imu-delayed --mission off` on one trial per sea state, 0.3 s (the delay line rides in the
     compiled rollout's carry); one compile, cheap, with the session's persistent cache, as tests/test_eval_mission.py."""
     out = tmp_path / "fault.json"
-    env = os.environ | {"JAX_COMPILATION_CACHE_DIR": os.path.abspath(jax.config.jax_compilation_cache_dir),
-                        "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0.5",
-                        "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {CHEAP_COMPILE}".strip()}
     proc = subprocess.run([sys.executable, "eval.py", "--controller", "pid", "--mission", "off", "--trials", "1",
                            "--warmup", "0.1", "--duration", "0.2", "--fault", "imu-delayed", "--json", str(out), "--quiet"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600, env=env)
+                          cwd=ROOT, capture_output=True, text=True, timeout=600, env=child_env(cheap=True))
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "\ncontroller pid, sensors as-built, fault imu-delayed: 3 trials" in f"\n{proc.stdout}"
     doc = json.loads(out.read_text())

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import CHEAP_COMPILE
 
 from nest_mjx.vessel.hull import hull_mesh, hydrostatic_properties
 from nest_mjx.vessel.hydrostatics import DampingParams
@@ -22,9 +23,6 @@ from nest_mjx.vessel.mjcf import VesselConfig
 NO_HOLD = LowLevelParams(pos_gain=0.0, vel_gain=0.0, vel_integral_gain=0.0, heading_gain=0.0, yaw_rate_gain=0.0)
 STILL = SimConfig(low_level=NO_HOLD)
 UNDAMPED = SimConfig(low_level=NO_HOLD, damping=DampingParams(linear=(0.0,) * 6, quadratic=(0.0,) * 6))
-#: XLA's cheap compile, for programs compiled here and run for a moment (the resets, the still-water builders and
-#: steps): about 40 % less compile time for about 3 x slower code.
-CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 def _still_water(sim: Simulator, poses: list[tuple[np.ndarray, np.ndarray]]) -> SimState:

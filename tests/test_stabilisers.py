@@ -24,6 +24,7 @@ from agents.inference import Policy
 from agents.jax_policy import apply_policy, policy_params
 from nest_mjx.rotations import mat_from_rpy
 from nest_mjx.control.stabilisers import baseline, levelling_setpoint, make_policy_stabiliser
+from nest_mjx.sim.low_level import Command
 from nest_mjx.evaluation import trials
 from nest_mjx.evaluation.trials import default_simulator, rollout_metrics_jit, run_trials, sea_states
 
@@ -37,26 +38,31 @@ CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")
 # in the same rollout (test_pid_ff_beats_locked_in_a_rough_sea).
 TUNING_WINDS, TUNING_DIRECTIONS, TUNING_SEEDS = np.full(2, 6.0), np.array([105.0, 285.0]), 10**6 + np.array([18, 22])
 TUNING_CONTROLLERS = ("locked", "pid_ff")
+#: A test-only stabiliser that swings the Nest from one end of its roll to the other: full roll rate one way, then the
+#: other, SWING_STEPS control steps each (2 s; the roll workspace is crossed in under 1 s at the full rate), so the
+#: legs arrive at their stroke's ends 4 times in the scored 8 s. Index len(CONTROLLERS) of `_switch`.
+SWING, SWING_STEPS = "swing", 100
 
 
 def _switch(sim):
     """One stabiliser that is CONTROLLERS[i] by its per-env parameter i: the baselines at their tuned defaults,
-    sac the shipped weights/stabiliser.npz. Memory: the pid and pid_ff integrals."""
+    sac the shipped weights/stabiliser.npz, then SWING. Memory: the pid and pid_ff integrals, the step count."""
     named = {name: baseline(name, sim) for name in CONTROLLERS[:-1]}
     params, activation = policy_params(Policy.load(str(ROOT / "weights" / "stabiliser.npz")))
     sac = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
 
     def switch(which, obs, memory):
-        pid_integral, pid_ff_integral = memory
+        pid_integral, pid_ff_integral, step = memory
         commands = [
             named["locked"][0]((), obs, ())[0],
             (pid := named["pid"][0](named["pid"][1], obs, pid_integral))[0],
             named["feedforward"][0](named["feedforward"][1], obs, ())[0],
             (pid_ff := named["pid_ff"][0](named["pid_ff"][1], obs, pid_ff_integral))[0],
             sac(params, obs, ())[0],
+            Command(jnp.array([jnp.where(step // SWING_STEPS % 2 == 0, 1.0, -1.0), 0.0]), jnp.ones(())),
         ]
         command = jax.tree.map(lambda *xs: jnp.select([which == i for i in range(len(xs))], xs), *commands)
-        return command, (pid[1], pid_ff[1])
+        return command, (pid[1], pid_ff[1], step + 1)
 
     return switch
 
@@ -68,17 +74,23 @@ def results() -> dict[str, dict[str, np.ndarray]]:
     sim = default_simulator()
     runs = [(c, WINDS, DIRECTIONS, SEEDS) for c in CONTROLLERS]
     runs += [(c, TUNING_WINDS, TUNING_DIRECTIONS, TUNING_SEEDS) for c in TUNING_CONTROLLERS]
-    which = jnp.asarray(np.concatenate([np.full(len(seeds), CONTROLLERS.index(c)) for c, _, _, seeds in runs]))
+    runs += [(SWING, WINDS[:2], DIRECTIONS[:2], SEEDS[:2])]
+    index = {c: i for i, c in enumerate((*CONTROLLERS, SWING))}
+    which = jnp.asarray(np.concatenate([np.full(len(seeds), index[c]) for c, _, _, seeds in runs]))
     sea = sea_states(*(np.concatenate([run[i] for run in runs]) for i in (1, 2, 3)))
-    memory = (jnp.zeros(2, jnp.float32), jnp.zeros(2, jnp.float32))
+    memory = (jnp.zeros(2, jnp.float32), jnp.zeros(2, jnp.float32), jnp.zeros((), jnp.int32))
     dt = sim.config.control_dt
     out = jax.device_get(rollout_metrics_jit(sim, _switch(sim), which, memory, sea, round(WARMUP_S / dt),
                                              round(SCORED_S / dt), per_env_params=True))
     assert not out["nonfinite"].any()
     split = np.cumsum([len(run[3]) for run in runs])[:-1]
     deck, nest = (np.split(np.degrees(out[key]), split) for key in ("mean_deck_tilt", "mean_nest_tilt"))
-    tilts = [{"mean_deck_tilt_deg": d, "mean_nest_tilt_deg": t} for d, t in zip(deck, nest)]
-    return dict(zip(CONTROLLERS, tilts)) | {"tuning": dict(zip(TUNING_CONTROLLERS, tilts[len(CONTROLLERS):]))}
+    hits, speed_sum, speed_max = (np.split(out[key], split) for key in ("stop_hits", "stop_hit_speed_sum",
+                                                                        "stop_hit_speed_max"))
+    tilts = [{"mean_deck_tilt_deg": d, "mean_nest_tilt_deg": t, "stop_hits": h, "stop_hit_speed_sum": s,
+              "stop_hit_speed_max": m} for d, t, h, s, m in zip(deck, nest, hits, speed_sum, speed_max)]
+    return (dict(zip(CONTROLLERS, tilts)) | {"tuning": dict(zip(TUNING_CONTROLLERS, tilts[len(CONTROLLERS):-1]))}
+            | {SWING: tilts[-1]})
 
 
 @pytest.mark.parametrize("wind", [2.0, 4.0, 6.0])
@@ -112,6 +124,18 @@ def test_same_seas_for_every_controller(results) -> None:
     assert np.allclose(decks, decks[0], rtol=0.05)
 
 
+def test_stop_hits_count_the_legs_arriving_at_their_stroke_ends(results) -> None:
+    # The locked Nest holds its legs at mid-stroke: no hit. The swing drives the Nest from one end of its roll to the
+    # other every 2 s: in the scored 8 s (4 swings) each env's legs arrive at a stop at least 4 times, at leg speeds
+    # within the drivers' limit (max_leg_speed 0.25 m/s, a little over where the position actuator overshoots).
+    assert not results["locked"]["stop_hits"].any()
+    swing = results[SWING]
+    assert np.all(swing["stop_hits"] >= 4), swing
+    mean_speed = swing["stop_hit_speed_sum"] / swing["stop_hits"]
+    assert np.all((0.02 < mean_speed) & (mean_speed <= swing["stop_hit_speed_max"])), swing
+    assert np.all(swing["stop_hit_speed_max"] < 1.2 * default_simulator().config.vessel.nest.max_leg_speed), swing
+
+
 def test_trials_do_not_depend_on_batching(results, monkeypatch) -> None:
     # CPU runs go in chunks (and pad the last one); seas and sensor noise come from each trial's own seed, so three
     # trials in chunks of two, through run_trials, match the same trials inside the five-controller batch.
@@ -120,8 +144,17 @@ def test_trials_do_not_depend_on_batching(results, monkeypatch) -> None:
     chunked = run_trials("locked", WINDS[:3], DIRECTIONS[:3], SEEDS[:3], warmup_s=WARMUP_S, scored_s=SCORED_S,
                          progress=finished.append)
     assert finished == [2, 1]  # each chunk's real trials, as they finish (eval.py's progress bar)
+    assert not chunked["stop_hits_per_min"].any() and np.isnan(chunked["stop_hit_speed_max_mps"]).all()  # locked
     for key in ("mean_deck_tilt_deg", "mean_nest_tilt_deg"):
         np.testing.assert_allclose(chunked[key], results["locked"][key][:3], rtol=1e-3)
+
+
+def test_a_sea_of_a_given_wave_age_keeps_it() -> None:
+    fetch_limited = sea_states(WINDS[:2], DIRECTIONS[:2], SEEDS[:2])
+    given = sea_states(WINDS[:2], DIRECTIONS[:2], SEEDS[:2], omega_c=np.array([0.84, 5.0]))
+    np.testing.assert_allclose(given.omega_c, [0.84, 5.0])
+    assert np.all((fetch_limited.omega_c > 0.84) & (fetch_limited.omega_c < 5.0))
+    np.testing.assert_array_equal(given.key, fetch_limited.key)
 
 
 def _pair(winds: np.ndarray) -> dict[str, np.ndarray]:

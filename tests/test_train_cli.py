@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
 import signal
 import subprocess
@@ -14,22 +13,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import child_env
 
 from agents.inference import Policy
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _run(script: str, *args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    """`python script args` from the repository root, with the test session's compilation cache and `env` added."""
-    import jax
-
-    # The session's persistent compilation cache (conftest.py), so that a program compiled in a
-    # child (the toy run's epoch) is not compiled again in this process (the resume test) or the next child.
-    cache = {"JAX_COMPILATION_CACHE_DIR": os.path.abspath(jax.config.jax_compilation_cache_dir),
-             "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": str(jax.config.jax_persistent_cache_min_compile_time_secs)}
+def _run(script: str, *args: str, cheap: bool = False, **env: str) -> subprocess.CompletedProcess:
+    """`python script args` from the repository root, in `child_env(cheap, **env)` (conftest.py): the toy run's epoch,
+    compiled in one child, is not compiled again in this process (the resume test) or the next child."""
     return subprocess.run([sys.executable, script, *args], cwd=ROOT, capture_output=True, text=True, timeout=900,
-                          env=os.environ | cache | (env or {}))
+                          env=child_env(cheap, **env))
 
 
 @pytest.mark.parametrize(
@@ -93,9 +88,9 @@ def test_the_sensor_suite_is_recorded_and_kept_on_resume(run_folder: Path) -> No
 
 
 def test_eval_runs_the_exported_policy(run_folder: Path, tmp_path: Path) -> None:
-    out = tmp_path / "sac.json"
+    out = tmp_path / "sac.json"  # 0.3 s of 15 trials: compiling the rollout is all it costs, so compile it cheaply
     proc = _run("eval.py", "--controller", "sac", "--weights", str(run_folder / "policy.npz"), "--trials", "paper",
-                "--warmup", "0.1", "--duration", "0.2", "--mission", "off", "--json", str(out))
+                "--warmup", "0.1", "--duration", "0.2", "--mission", "off", "--json", str(out), cheap=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     trials = json.loads(out.read_text())["trials"]
     assert len(trials) == 15 and all(t["controller"] == "sac" for t in trials)
@@ -348,17 +343,17 @@ def test_kills_and_a_full_disk_then_resume_equal_the_uninterrupted_run(
     shutil.copytree(stopped_in_epoch_2, folder)
     crash, exported = atomic_file.CRASH_ENV, (folder / "policy.npz").read_bytes()
     # 1. Killed with epoch 3 in flight: the checkpoint after epoch 2 stands (less than one interval lost).
-    proc = _run("train.py", "--resume", str(folder), env={crash: "epoch:1"})
+    proc = _run("train.py", "--resume", str(folder), **{crash: "epoch:1"})
     assert proc.returncode == 137, proc.stderr[-2000:]
     assert _steps(folder) == 400 and "resuming after epoch 2 (400 steps)" in proc.stdout
     # 2. Resumed, then killed writing the export: the checkpoint is the finished run's, the policy the last
     # export, byte for byte.
-    proc = _run("train.py", "--resume", str(folder), env={crash: "policy-write:1"})
+    proc = _run("train.py", "--resume", str(folder), **{crash: "policy-write:1"})
     assert proc.returncode == 137, proc.stderr[-2000:]
     assert _steps(folder) == 600 and (folder / "policy.npz").read_bytes() == exported
     # 3. Killed writing a checkpoint: the one before is byte for byte intact; the temporary file is left behind.
     finished = (folder / "checkpoint.npz").read_bytes()
-    proc = _run("train.py", "--resume", str(folder), env={crash: "checkpoint-write:1"})
+    proc = _run("train.py", "--resume", str(folder), **{crash: "checkpoint-write:1"})
     assert proc.returncode == 137, proc.stderr[-2000:]
     assert (folder / "checkpoint.npz").read_bytes() == finished
     assert _temporaries(folder)[0].startswith(".tmp-checkpoint.npz-")

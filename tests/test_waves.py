@@ -40,6 +40,16 @@ def _spectrum(name: str, seeds: int, direction_deg: float = 0.0) -> tuple[waves.
     return sea, make_spectrum(GRID, sea)
 
 
+def test_no_wind_is_a_flat_sea_and_a_gale_a_finite_one() -> None:
+    # Issue 17's extreme seas: at 0 m/s ECKV holds no energy (a flat, finite field); at 15 m/s, young or fully
+    # developed, a finite one whose height grows with the wave age (the fully developed sea is the higher).
+    sea = make_sea_states(np.array([0.0, 15.0, 15.0]), 0.0, jax.random.PRNGKey(3), np.array([0.84, 5.0, 0.84]))
+    channels = np.asarray(_heights(make_spectrum(GRID, sea), jnp.float32(3.0)))
+    assert np.isfinite(channels).all() and not channels[0].any()
+    hs = 4.0 * channels[1:, HEIGHT].std(axis=(-2, -1))
+    assert 0.0 < hs[0] < hs[1], hs
+
+
 @pytest.mark.parametrize("name", ["calm", "moderate", "rough"])
 def test_realised_hs_matches_resolved_band(name: str) -> None:
     sea, spec = _spectrum(name, seeds=64)

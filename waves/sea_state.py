@@ -75,8 +75,8 @@ def validate_sea_state(sea: SeaState) -> None:
     if not next(iter(shapes))[0]:
         raise ValueError("a sea-state batch needs at least one sea state, got an empty one")
     u, oc = fields["wind_speed"], fields["omega_c"]
-    if not np.all(np.isfinite(u) & (u > 0.0) & (u <= MAX_WIND_SPEED)):
-        raise ValueError(f"wind_speed must be finite, > 0 and <= {MAX_WIND_SPEED:g} m/s (U10), got {_worst(u, 0.0)}")
+    if not np.all(np.isfinite(u) & (u >= 0.0) & (u <= MAX_WIND_SPEED)):  # 0: no wind, a flat sea
+        raise ValueError(f"wind_speed must be finite, >= 0 and <= {MAX_WIND_SPEED:g} m/s (U10), got {_worst(u, 0.0)}")
     if not np.all(np.isfinite(fields["wind_direction"])):
         raise ValueError("wind_direction must be finite")
     lo, hi = OMEGA_C_RANGE

@@ -4,7 +4,12 @@ A trial is one sea state (wind speed, direction, seed: the seed fixes the wave p
 and the sensor noise, so every controller meets the same seas) run for `warmup_s`
 (not scored: the vessel settles into the waves from its still-water start) and then
 `scored_s`, over which the mean deck tilt, mean Nest tilt and the share of time the
-Nest is below 1 deg are taken from ground truth (never from the sensors).
+Nest is below 1 deg are taken from ground truth (never from the sensors), and so are
+the stop hits: a leg arriving at an end of its stroke (within `STOP_MARGIN_M`), counted
+on arrival with the leg's speed then, and counted again only once it has been back over
+`STOP_REARM_M` from the end (a leg resting at the stop jitters across any one line). The drivers clip the legs' targets to the stroke
+(`nest_mjx.nest.leg_drivers`), so a hit is the stabiliser asking for more than the Nest
+can give, and its speed what an end stop would have to take.
 """
 
 from __future__ import annotations
@@ -25,6 +30,9 @@ from waves.sea_state import FETCH_M
 from waves.spectra import eckv_omega_c_from_fetch
 
 CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")
+#: A leg within this of either end of its stroke is at the stop (1 % of the 0.10 m half stroke); it arrives again
+#: after having been further than STOP_REARM_M from both ends (5 %). Chosen, not tuned.
+STOP_MARGIN_M, STOP_REARM_M = 1e-3, 5e-3
 
 
 @functools.lru_cache(maxsize=1)
@@ -40,13 +48,16 @@ SENSOR_STREAM = 0x5E50  # folded into a trial's sea key to seed its sensors
 CPU_CHUNK = 128
 
 
-def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np.ndarray) -> SeaState:
-    """The trials' ECKV sea states (fetch-limited, `waves.sea_state.FETCH_M`), wave phases from integer seeds."""
+def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np.ndarray,
+               omega_c: np.ndarray | None = None) -> SeaState:
+    """The trials' ECKV sea states, wave phases from integer seeds: fetch-limited (`waves.sea_state.FETCH_M`), or
+    of the inverse wave age `omega_c` where given."""
     wind = np.asarray(wind_speed, np.float32)
     return SeaState(
         wind_speed=jnp.asarray(wind),
         wind_direction=jnp.deg2rad(jnp.asarray(wind_direction_deg, jnp.float32)),
-        omega_c=eckv_omega_c_from_fetch(jnp.asarray(wind), FETCH_M),
+        omega_c=(eckv_omega_c_from_fetch(jnp.asarray(wind), FETCH_M) if omega_c is None
+                 else jnp.broadcast_to(jnp.asarray(omega_c, jnp.float32), wind.shape)),
         key=jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.uint32)),
     )
 
@@ -67,7 +78,8 @@ def rollout_metrics(
 
     Also `command_change_rms`: the rms step-to-step change of the rate command (in its
     [-1, 1] units, over both axes and the scored steps), the actuator activity that SAC's
-    reward penalises and that tells a chattering controller from a smooth one.
+    reward penalises and that tells a chattering controller from a smooth one; and the
+    scored stop hits over the three legs: `stop_hits`, `stop_hit_speed_sum` and `stop_hit_speed_max` (m/s).
     `params` are shared by every env, or one set per env when `per_env_params` (gain sweeps).
     `trajectory` (static) adds `trajectory`: the `TrialFrame` of env `trajectory_env` at every step.
     """
@@ -77,6 +89,11 @@ def rollout_metrics(
     memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
     act = jax.vmap(stabiliser, in_axes=(0 if per_env_params else None, 0, 0))
     one_deg = jnp.deg2rad(1.0)
+    nest = sim.config.vessel.nest
+
+    def stop_distance(state):
+        legs = jax.vmap(sim.layout.leg_lengths)(state.data)
+        return jnp.minimum(legs - nest.leg_min, nest.leg_max - legs)
 
     def body(carry, i):
         state, memory, sums = carry
@@ -87,6 +104,10 @@ def rollout_metrics(
         bad = sums["nonfinite"] | state.nonfinite
         scored = (i >= warmup_steps) & ~bad
         add = lambda x: jnp.where(scored, x, 0.0)  # noqa: E731
+        distance = stop_distance(state)
+        stopped = distance <= STOP_MARGIN_M
+        hit = stopped & sums["armed"] & scored[:, None]
+        hit_speed = jnp.where(hit, jnp.abs(jax.vmap(sim.layout.leg_speeds)(state.data)), 0.0)
         sums = {
             "deck": sums["deck"] + add(deck),
             "nest": sums["nest"] + add(nest),
@@ -94,12 +115,17 @@ def rollout_metrics(
             "change": sums["change"] + add(jnp.mean(jnp.square(command.platform_rate - sums["last"]), -1)),
             "last": command.platform_rate,
             "nonfinite": bad,
+            "armed": (sums["armed"] & ~stopped) | (distance > STOP_REARM_M),
+            "stop_hits": sums["stop_hits"] + jnp.sum(hit, -1),
+            "stop_hit_speed_sum": sums["stop_hit_speed_sum"] + jnp.sum(hit_speed, -1),
+            "stop_hit_speed_max": jnp.maximum(sums["stop_hit_speed_max"], jnp.max(hit_speed, -1)),
         }
         return (state, memory, sums), frame
 
     zeros = jnp.zeros(batch, jnp.float32)
     sums = {"deck": zeros, "nest": zeros, "below": zeros, "change": zeros, "last": jnp.zeros((batch, 2), jnp.float32),
-            "nonfinite": jnp.zeros(batch, bool)}
+            "nonfinite": jnp.zeros(batch, bool), "armed": stop_distance(state) > STOP_MARGIN_M, "stop_hits": jnp.zeros(batch, jnp.int32),
+            "stop_hit_speed_sum": zeros, "stop_hit_speed_max": zeros}
     (_, _, sums), frames = jax.lax.scan(body, (state, memory, sums), jnp.arange(warmup_steps + scored_steps))
     out = {
         "mean_deck_tilt": sums["deck"] / scored_steps,
@@ -107,7 +133,7 @@ def rollout_metrics(
         "below_1deg": sums["below"] / scored_steps,
         "command_change_rms": jnp.sqrt(sums["change"] / scored_steps),
         "nonfinite": sums["nonfinite"],
-    }
+    } | {k: sums[k] for k in ("stop_hits", "stop_hit_speed_sum", "stop_hit_speed_max")}
     return out | ({"trajectory": frames} if trajectory else {})
 
 
@@ -129,11 +155,14 @@ def run_trials(
     sim: Simulator | None = None,
     trajectory_of: int | None = None,
     progress: Callable[[int], None] | None = None,
+    omega_c: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
     `sim` defaults to `default_simulator()`; another one (other sensors, say) asks a what-if.
-    Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite;
+    Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite, and the stop
+    hits: stop_hits_per_min (the three legs together), stop_hit_speed_mean_mps and stop_hit_speed_max_mps (nan where
+    none); `omega_c` (per trial) replaces the fetch-limited sea's inverse wave age;
     with `trajectory_of` = i (0-based), also `trajectory`: trial i's `Trajectory` (numpy), from the same run.
     `progress(k)` is called as each chunk of trials finishes, with how many of the n it held (a progress bar's update).
     """
@@ -146,7 +175,8 @@ def run_trials(
     outs, recorded = [], {}
     for start in range(0, padded.size, chunk):
         idx = padded[start : start + chunk]
-        sea = sea_states(np.asarray(wind_speed)[idx], np.asarray(wind_direction_deg)[idx], np.asarray(seeds)[idx])
+        sea = sea_states(np.asarray(wind_speed)[idx], np.asarray(wind_direction_deg)[idx], np.asarray(seeds)[idx],
+                         None if omega_c is None else np.broadcast_to(np.asarray(omega_c), (n,))[idx])
         # Always traced with a trajectory (one env's few floats a step), so that a recorded and an
         # unrecorded evaluation of the same shape share one compilation.
         out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt),
@@ -161,10 +191,15 @@ def run_trials(
     out = {k: np.concatenate([o[k] for o in outs])[:n] for k in outs[0]}
     nonfinite = np.asarray(out["nonfinite"])
     nan_if_bad = lambda x: np.where(nonfinite, np.nan, np.asarray(x, np.float64))  # noqa: E731
+    hits = np.asarray(out["stop_hits"])
+    nan_if_none = lambda x: nan_if_bad(np.where(hits > 0, x, np.nan))  # noqa: E731
     return {
         "mean_deck_tilt_deg": nan_if_bad(np.degrees(out["mean_deck_tilt"])),
         "mean_nest_tilt_deg": nan_if_bad(np.degrees(out["mean_nest_tilt"])),
         "below_1deg_pct": nan_if_bad(100.0 * out["below_1deg"]),
+        "stop_hits_per_min": nan_if_bad(hits / (scored_s / 60.0)),
+        "stop_hit_speed_mean_mps": nan_if_none(out["stop_hit_speed_sum"] / np.maximum(hits, 1)),
+        "stop_hit_speed_max_mps": nan_if_none(out["stop_hit_speed_max"]),
         "nonfinite": nonfinite,
     } | recorded
 
@@ -172,6 +207,8 @@ def run_trials(
 __all__ = [
     "CONTROLLERS",
     "CPU_CHUNK",
+    "STOP_MARGIN_M",
+    "STOP_REARM_M",
     "default_simulator",
     "rollout_metrics",
     "rollout_metrics_jit",

@@ -26,6 +26,7 @@ class ModelLayout:
         self.hull_qvel = int(model.jnt_dofadr[model.body_jntadr[self.hull_id]])
         self.plate_qvel = int(model.jnt_dofadr[model.body_jntadr[self.plate_id]])
         self.slide_qpos = np.array([model.jnt_qposadr[model.joint(n).id] for n in SLIDE_JOINTS])
+        self.slide_qvel = np.array([model.jnt_dofadr[model.joint(n).id] for n in SLIDE_JOINTS])
         self.qpos0 = jnp.asarray(model.qpos0, jnp.float32)
         self.design_hull_pos = jnp.asarray(model.qpos0[self.hull_qpos : self.hull_qpos + 3], jnp.float32)
         q0 = model.qpos0
@@ -49,6 +50,10 @@ class ModelLayout:
     def leg_lengths(self, data: mjx.Data) -> jax.Array:
         """Leg lengths (3,), m: the slide encoders."""
         return data.qpos[self.slide_qpos]
+
+    def leg_speeds(self, data: mjx.Data) -> jax.Array:
+        """Leg extension rates (3,), m/s (true, not an encoder's)."""
+        return data.qvel[self.slide_qvel]
 
     def at_rest(self, data: mjx.Data, pos: jax.Array, quat: jax.Array) -> mjx.Data:
         """`data` with the hull at (pos, quat) and at rest, legs at mid-stroke, the chain closed."""
