@@ -224,21 +224,29 @@ def lander_weights(ls: LoopState) -> dict[str, Array]:
     return encoder_weights(ls.params, ls.nav_norm.mean, normalizer.std(ls.nav_norm))
 
 
-def make_greedy_flight(env: Env, spec: LanderSpec, horizon: int) -> Callable[[dict, Array], State]:
-    """A jitted flight of a lander's weights, greedy, for `horizon` decisions from `env.reset(keys)` (env: the single
-    env, vmapped here): the final batched state, a decided env kept as it ended."""
+def make_greedy_flight(env: Env, spec: LanderSpec, horizon: int) -> Callable[[dict, State], State]:
+    """A jitted flight of a lander's weights, greedy, for `horizon` decisions from the batched `start` (the single env's
+    states, vmapped: `jax.vmap(env.reset)(keys)`, or a trainer's `start_states`): the final batched state, a decided
+    env kept as it ended."""
 
     @jax.jit
-    def fly(weights: dict, keys: Array) -> State:
+    def fly(weights: dict, start: State) -> State:
         def one(state: State, _: None) -> tuple[State, None]:
             moved = jax.vmap(env.step)(state, lander_action(weights, state.obs, spec))
             keep = state.done > 0
             return jax.tree.map(lambda old, new: jnp.where(keep.reshape(keep.shape + (1,) * (new.ndim - 1)), old, new),
                                 state, moved), None
 
-        return jax.lax.scan(one, jax.vmap(env.reset)(keys), None, length=horizon)[0]
+        return jax.lax.scan(one, start, None, length=horizon)[0]
 
     return fly
 
 
-__all__ = ["LoopState", "PPOTrainConfig", "lander_weights", "make_greedy_flight", "make_train"]
+def start_states(ls: LoopState) -> State:
+    """A copy of the loop's batched env states as the single env's (`LandingAutoReset`'s `ended` dropped): at init,
+    the starts its training began from, for `make_greedy_flight` (copied: `epoch_fn` donates the loop state)."""
+    state = ls.env_state
+    return jax.tree.map(jnp.copy, state.replace(info={k: v for k, v in state.info.items() if k != "ended"}))
+
+
+__all__ = ["LoopState", "PPOTrainConfig", "lander_weights", "make_greedy_flight", "make_train", "start_states"]

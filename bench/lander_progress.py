@@ -44,11 +44,11 @@ def main() -> None:
     landers = {"untrained": untrained} | {path: load_lander(path) for path in args.landers}
 
     fly = make_greedy_flight(env, untrained.spec, decisions)
-    keys = jax.random.split(jax.random.PRNGKey(7), args.envs)
+    start = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(7), args.envs))
     print(f"{args.envs} starts on {args.sea} seas, {args.stabiliser} deck, {args.seconds:g} s greedy, "
           f"{jax.devices()[0].device_kind}")
     for name, lander in landers.items():
-        state = fly({k: jnp.asarray(v) for k, v in lander.params.items()}, keys)
+        state = fly({k: jnp.asarray(v) for k, v in lander.params.items()}, start)
         distance, outcome = jax.device_get((state.metrics["distance"], state.info["outcome"]))
         counts = Counter(LandingOutcome(int(o)).name.lower() for o in np.asarray(outcome))
         print(f"  {name}: mean distance {float(np.mean(distance)):.2f} m; " + ", ".join(

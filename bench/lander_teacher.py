@@ -5,8 +5,8 @@
 
 Each floor trains the lander from the same seed on tests/test_lander.py's short task (calm, locked deck, no
 warm-up, 1-1.5 m out and 4.5-5 m up; 8 envs x 16 decisions x `--epochs`), the teacher's weight falling linearly
-from 1 to the floor over the run, and prints the greedy lander's mean distance to the pad after 4 s from 8 fixed
-starts, untrained and trained. train.py holds the weight at 1 below 256 envs (`imitation_floor=1.0`) from this.
+from 1 to the floor over the run, and prints the greedy lander's mean distance to the pad after 4 s from the 8
+starts its training began from (the trainer's first resets: no reset of its own to compile), untrained and trained. train.py holds the weight at 1 below 256 envs (`imitation_floor=1.0`) from this.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import jax  # noqa: E402
 
 from agents.ppo import PPOConfig  # noqa: E402
-from agents.ppo_train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train  # noqa: E402
+from agents.ppo_train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train, start_states  # noqa: E402
 from nest_mjx.envs.autoreset import LandingAutoReset  # noqa: E402
 from nest_mjx.envs.landing import NestLandingEnv  # noqa: E402
 from nest_mjx.uav.task import LandingTask  # noqa: E402
@@ -40,14 +40,14 @@ def run(floor: float, epochs: int) -> dict:
                             ppo=PPOConfig(minibatches=4, imitation_steps=steps, imitation_floor=floor))
     init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
     fly = make_greedy_flight(base, config.ppo.fusion.spec, HORIZON)
-    distance = lambda state, keys: fly(lander_weights(state), keys).metrics["distance"].mean()  # noqa: E731
-    keys = jax.random.split(jax.random.PRNGKey(2024), 8)
+    distance = lambda state, start: fly(lander_weights(state), start).metrics["distance"].mean()  # noqa: E731
     start = time.perf_counter()
     state = init_fn()
-    untrained = float(distance(state, keys))
+    starts = start_states(state)
+    untrained = float(distance(state, starts))
     for _ in range(epochs):
         state, metrics = epoch_fn(state)
-    return {"floor": floor, "untrained_m": untrained, "trained_m": float(distance(state, keys)),
+    return {"floor": floor, "untrained_m": untrained, "trained_m": float(distance(state, starts)),
             "teacher_loss": float(metrics["teacher_loss"]), "seconds": time.perf_counter() - start}
 
 

@@ -145,7 +145,7 @@ def test_a_short_cpu_training_brings_the_lander_closer_to_the_pad(tmp_path) -> N
     assert proc.returncode == 0, proc.stderr[-3000:]
     (row,) = json.loads(out.read_text())["rows"]
     assert row["teacher_loss"] < 2.2  # from ln 14 = 2.64, uniform over the actions
-    assert row["trained_m"] <= 0.7 * row["untrained_m"], row  # measured: 5.02 m -> 2.13 m
+    assert row["trained_m"] <= 0.7 * row["untrained_m"], row  # measured: 4.99 m -> 3.02 m (from the training's starts)
 
 
 def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) -> None:
