@@ -99,6 +99,7 @@ def run(controllers: list[str], seconds: float, seed: int, weights: str) -> dict
     """Every controller in every condition: the JSON record."""
     from agents.inference import Policy
 
+    commit, dirty = git_commit()  # the code as it is when the run starts
     facts, freeboard = sea_facts(CONDITIONS), freeboard_m()
     seeds = np.full(len(CONDITIONS), seed)
     rows = []
@@ -123,27 +124,34 @@ def run(controllers: list[str], seconds: float, seed: int, weights: str) -> dict
                 "validity": validity(deck, fact["hs_m"], freeboard) if math.isfinite(deck) else "non-finite",
             })
         print(f"{controller}: {len(CONDITIONS)} conditions, {seconds:g} s scored each, {wall:.0f} s wall", flush=True)
-    commit, dirty = git_commit()
     return {"run": {"controllers": controllers, "seconds": seconds, "warmup_s": WARMUP_S, "seed": seed,
                     "weights": weights if "sac" in controllers else None, "freeboard_m": freeboard,
                     "device": jax.devices()[0].device_kind, "commit": commit, "commit_dirty": dirty},
             "rows": rows}
 
 
-def _cell(x: float, fmt: str) -> str:
-    return "—" if not math.isfinite(x) else format(x, fmt)
+def _cell(row: dict) -> str:
+    """One controller in one condition: Nest tilt, efficacy, stop hits per minute (leg speed at a hit, mean / max)."""
+    if row["nonfinite"]:
+        return "n/f"
+    speeds = ("" if not math.isfinite(row["stop_hit_speed_max_mps"]) else
+              f" ({row['stop_hit_speed_mean_mps']:.3f} / {row['stop_hit_speed_max_mps']:.3f} m/s)")
+    return (f"{row['mean_nest_tilt_deg']:.2f} deg, {row['efficacy_pct']:.0f} %, "
+            f"{row['stop_hits_per_min']:.1f}/min{speeds}")
 
 
 def format_table(record: dict) -> str:
-    """The README's table (markdown): a row per condition and controller."""
-    lines = ["| condition | Hs (m) | controller | deck / Nest (deg) | efficacy | below 1 deg | stop hits / min | "
-             "leg speed at a hit, mean / max (m/s) | validity |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in record["rows"]:
-        tilts = "n/f" if r["nonfinite"] else f"{r['mean_deck_tilt_deg']:.2f} / {r['mean_nest_tilt_deg']:.2f}"
-        lines.append(f"| {r['condition']} | {r['hs_m']:.2f} | {r['controller']} | {tilts} | "
-                     f"{_cell(r['efficacy_pct'], '.1f')} % | {_cell(r['below_1deg_pct'], '.1f')} % | "
-                     f"{_cell(r['stop_hits_per_min'], '.2f')} | {_cell(r['stop_hit_speed_mean_mps'], '.3f')} / "
-                     f"{_cell(r['stop_hit_speed_max_mps'], '.3f')} | {r['validity'] or 'inside'} |")
+    """The README's table (markdown): a row per condition, a column per controller."""
+    controllers = record["run"]["controllers"]
+    lines = [f"| condition | Hs (m) | deck (deg) | {' | '.join(controllers)} | validity |",
+             "|---" * (len(controllers) + 4) + "|"]
+    for condition in CONDITIONS:
+        rows = {r["controller"]: r for r in record["rows"] if r["condition"] == condition.name}
+        first = rows[controllers[0]]
+        deck = np.nanmean([rows[c]["mean_deck_tilt_deg"] for c in controllers])
+        validity = "; ".join(sorted({rows[c]["validity"] for c in controllers} - {""})) or "inside"
+        lines.append(f"| {condition.name} | {first['hs_m']:.2f} | {deck:.2f} | "
+                     f"{' | '.join(_cell(rows[c]) for c in controllers)} | {validity} |")
     return "\n".join(lines)
 
 

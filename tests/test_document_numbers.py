@@ -260,6 +260,17 @@ def test_the_mission_table_is_its_record(lander: str) -> None:
     _check("README.md", readme[lander], landed)
 
 
+def test_the_extreme_seas_table_is_its_record(load_script) -> None:
+    """README's extreme and odd seas table is what `bench/extreme_seas.py` prints of the record beside it."""
+    bench = load_script("bench/extreme_seas.py", "extreme_seas_for_the_readme")
+    record = json.loads((ROOT / "bench/results/cpu-extreme-seas/extreme_seas.json").read_text())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    missing = [line for line in bench.format_table(record).splitlines() if line not in readme]
+    assert not missing, f"README.md lacks these rows of bench/extreme_seas.py's table: {missing}"
+    assert [(r["condition"], r["controller"]) for r in record["rows"]] == [
+        (c.name, controller) for controller in record["run"]["controllers"] for c in bench.CONDITIONS]
+
+
 def test_the_parser_refuses_a_drifted_number() -> None:
     assert _agrees("0.95", 0.9452) and _agrees("69.7", 69.68) and _agrees("-15", -15.4)
     assert not _agrees("98.0", 69.68) and not _agrees("2.19", 2.42) and not _agrees("0.95", 0.9562)

@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import CHEAP_COMPILE
 
 from nest_mjx.control.landers import (
     ACTION_IDS, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init, vessel_offset,
@@ -31,8 +32,6 @@ from nest_mjx.uav.task import LandingTask
 LANDERS = 4  # envs flown by the scripted lander; one more is dropped into the water
 DECISIONS = 220  # at most 22 s of flight: the loop stops once every env is done
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
-#: XLA's cheap compile (about 40 % less compile time for about 3 x slower code), for the reset: run once.
-CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 THERMAL_DROPPED = RenderSuite(
     RENDER_SUITES["as-built"].rgb, dataclasses.replace(RENDER_SUITES["as-built"].thermal, p_dropped=1.0),
     RENDER_SUITES["as-built"].lidar,

@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import CHEAP_COMPILE
 from brax import envs
 from brax.envs.base import State, Wrapper
 
@@ -14,8 +15,6 @@ from nest_mjx.envs.stabiliser import NestStabiliserEnv, make_training_env
 
 EPISODE = 6
 BATCH = 3
-#: XLA's cheap compile for the env's reset and step: compiled once, run for a few steps (40 % less compile time).
-CHEAP_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 @pytest.fixture(scope="module")
