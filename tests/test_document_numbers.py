@@ -243,21 +243,27 @@ def test_readme_and_docstrings_quote_the_hull_gap(hull_record) -> None:
 
 
 MISSION_RECORDS = ROOT / "bench" / "results" / "cpu-mission-paper"
-MISSION_ROWS = {"classical": "classical (thermal marker + LiDAR)", "scripted": "scripted (ground truth, the reference)"}
+#: (deck, lander) -> the row's label in BENCHMARKS.md's mission tables (record `{deck}_{lander}.json`).
+MISSION_ROWS = {("sac", "classical"): "classical (thermal marker + LiDAR)",
+                ("sac", "scripted"): "scripted (ground truth, the reference)",
+                **{(deck, "scripted"): f"{deck} deck" for deck in ("locked", "pid", "feedforward", "pid_ff")}}
+README_LANDED = {"classical": r"the classical lander lands {} of the 5", "scripted": r"the scripted reference {},"}
 
 
-@pytest.mark.parametrize("lander", sorted(MISSION_ROWS))
-def test_the_mission_table_is_its_record(lander: str) -> None:
-    """BENCHMARKS.md's whole-mission row of a reference lander (landed, center distance, time and Nest tilt, calm /
-    moderate / rough) and README's landed counts are the summary of the `eval.py --json` record beside them."""
-    seas = json.loads((MISSION_RECORDS / f"sac_{lander}.json").read_text())["summary"]["sea_states"]
+@pytest.mark.parametrize("deck, lander", sorted(MISSION_ROWS))
+def test_the_mission_table_is_its_record(deck: str, lander: str) -> None:
+    """BENCHMARKS.md's whole-mission row of a reference lander on a deck (landed, center distance, time and Nest
+    tilt, calm / moderate / rough) and, on the SAC deck, README's landed counts are the summary of the `eval.py --json`
+    record beside them."""
+    seas = json.loads((MISSION_RECORDS / f"{deck}_{lander}.json").read_text())["summary"]["sea_states"]
     triple = r" / ".join([NUMBER] * 3)
-    pattern = (rf"\| {re.escape(MISSION_ROWS[lander])} \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|")
+    pattern = (rf"\| {re.escape(MISSION_ROWS[deck, lander])} \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| "
+               rf"{triple} \|")
     landed = [seas[s]["success"]["landed"] for s in PRESETS]
     values = [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
     _check("BENCHMARKS.md", pattern, landed + values)
-    readme = {"classical": rf"the classical lander lands {triple} of the 5", "scripted": rf"the scripted reference {triple},"}
-    _check("README.md", readme[lander], landed)
+    if deck == "sac":
+        _check("README.md", README_LANDED[lander].format(triple), landed)
 
 
 def test_the_extreme_seas_table_is_its_record(load_script) -> None:
