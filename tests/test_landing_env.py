@@ -150,10 +150,28 @@ def test_guidance_aligns_then_descends_and_waits_for_a_climbing_pad():
     assert int(guidance(zero2, zero2, low, 0.6)) == ACTION_IDS["hold"]  # 0.4 + 0.6 m/s would touch down too hard
 
 
+def test_a_border_running_off_the_image_is_centred_on_its_edge_in_view():
+    """0.5 m above the pad, 0.10 m behind and 0.08 m to port of its middle: the 0.51 m heated border runs off the
+    thermal image's top and right. Its centre comes back within a pixel (0.018 m), where the plain centroid of what is
+    left is 0.05 m off (pulled toward the image centre)."""
+    height, half_side, truth = 0.5, 0.255, np.array([0.10, -0.08])
+    focal = 16.0 / np.tan(np.radians(30.0))
+    centre = 16.0 - truth / height * focal  # (row, column) of the border's centre, continuous pixels
+    v, u = np.mgrid[0:32, 0:32] + 0.5
+    ring = np.maximum(np.abs(v - centre[0]), np.abs(u - centre[1])) / (half_side / height * focal)
+    thermal = np.where((ring <= 1.0) & (ring > 2.0 / 3.0), 0.9, 0.1).astype(np.float32)  # one cell of three wide
+    assert thermal[0].max() > 0.7 and thermal[:, -1].max() > 0.7 and thermal[-1].max() < 0.7 and thermal[:, 0].max() < 0.7
+    found, offset = marker_offset(jnp.asarray(thermal), jnp.asarray(height), 60.0, half_side)
+    assert bool(found) and np.abs(np.asarray(offset) - truth).max() < 0.018, offset
+    weight = np.maximum(thermal - 0.7, 0.0)
+    centroid = (16.0 - np.array([(weight.sum(1) * v[:, 0]).sum(), (weight.sum(0) * u[0]).sum()]) / weight.sum()) / focal * height
+    assert np.abs(centroid - truth).max() > 0.04, centroid
+
+
 def test_the_sensor_lander_finds_the_hot_marker_or_else_the_vessel():
     """Hot pixels ahead and to starboard of the image centre are a pad ahead and to the right (heading frame)."""
     thermal = jnp.zeros((32, 32)).at[5:8, 20:23].set(0.9)
-    found, offset = marker_offset(thermal, jnp.asarray(5.0), 60.0)
+    found, offset = marker_offset(thermal, jnp.asarray(5.0), 60.0, 0.255)
     focal = 16.0 / np.tan(np.radians(30.0))
     np.testing.assert_allclose(offset, [(16.0 - 6.5) / focal * 5.0, (16.0 - 21.5) / focal * 5.0], rtol=1e-5)
     assert bool(found)

@@ -137,16 +137,33 @@ def sensor_lander_init() -> SensorLanderMemory:
     return SensorLanderMemory(jnp.zeros(2), jnp.zeros(()), jnp.zeros(2), jnp.zeros((), bool))
 
 
-def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float) -> tuple[jax.Array, jax.Array]:
-    """(found (), offset (2,) heading frame m): the centroid of the hot border pixels of a nadir thermal image,
-    back-projected to the ground `height` below (row 0 toward the nose, column 0 to port)."""
+def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float,
+                  border_half_side: float) -> tuple[jax.Array, jax.Array]:
+    """(found (), offset (2,) heading frame m): the centre of the hot square border (outer half side
+    `border_half_side`, m) in a nadir thermal image, back-projected to the ground `height` below (row 0 toward the
+    nose, column 0 to port).
+
+    The centre is the hot pixels' centroid while the border lies inside the image. Low over the pad the border runs
+    off the image (all of it below a camera height of `border_half_side` / tan(fov / 2), 0.44 m for task v1): the
+    centroid of what is left is pulled toward the image centre, so a lander would think itself over the middle while
+    it is not. Along an axis where the border runs off one side only, the centre is half a border from its edge
+    still in view instead; off both sides, the centroid again.
+    """
     size = thermal.shape[0]
     weight = jnp.maximum(thermal - HOT, 0.0)
     total = jnp.sum(weight)
     centre = jnp.arange(size) + 0.5
-    row = jnp.sum(weight.sum(axis=1) * centre) / jnp.maximum(total, 1e-9)
-    col = jnp.sum(weight.sum(axis=0) * centre) / jnp.maximum(total, 1e-9)
     focal = 0.5 * size / jnp.tan(jnp.deg2rad(0.5 * fov_deg))
+    half_px = border_half_side * focal / jnp.maximum(height, 1e-3)
+
+    def along(profile: jax.Array) -> jax.Array:
+        """The border's centre (continuous pixel coordinate) along one image axis, from the hot weight per line."""
+        centroid = jnp.sum(profile * centre) / jnp.maximum(total, 1e-9)
+        hot = profile > 0.0
+        first, last = jnp.argmax(hot), size - 1 - jnp.argmax(hot[::-1])
+        return jnp.where(hot[0] & ~hot[-1], last + 1.0 - half_px, jnp.where(hot[-1] & ~hot[0], first + half_px, centroid))
+
+    row, col = along(weight.sum(axis=1)), along(weight.sum(axis=0))
     offset = jnp.stack([0.5 * size - row, 0.5 * size - col]) / focal * height
     return total > 0.0, offset
 
@@ -170,7 +187,7 @@ def sensor_lander(
 ) -> tuple[jax.Array, SensorLanderMemory]:
     """One env's action id () and memory from its observation alone, `dt` s after the last.
 
-    The marker's centroid in the thermal image (`marker_offset`) at the height the
+    The marker's centre in the thermal image (`marker_offset`) at the height the
     LiDAR's innermost ring gives (median return; the last height without one), the
     relative velocity from successive marker offsets (filtered), then `guidance`. With the
     marker out of the thermal camera's narrower view (or the camera dropped) it heads for
@@ -179,7 +196,8 @@ def sensor_lander(
     ring = obs["lidar"][0]
     lidar_height = jnp.nanmedian(jnp.where(ring > 0.0, ring, jnp.nan)) - STAND_HEIGHT
     height = jnp.where(jnp.isfinite(lidar_height), lidar_height, memory.height)
-    found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, render.thermal.fov_deg)
+    found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, render.thermal.fov_deg,
+                                  render.marker.half_side - render.marker.cell)
     found = found & (obs["mask"][1] > 0.0)
     vessel_found, vessel = vessel_offset(obs["lidar"], render.lidar)
     fresh = found & memory.seen
