@@ -6,7 +6,7 @@ The conditions (`CONDITIONS`): no wind; a 15 m/s gale (fetch-limited, as every t
 wind (6 m/s) with the inverse wave age at both ends of ECKV's range (Omega_c 0.84, fully
 developed; 5, very young) instead of the fetch's; and the rough sea travelling toward each of
 eight directions around the circle. Each condition is one trial (seed `--seed`, the same seas
-for every controller) through `run_trials`: the 40 s warm-up from sensor power-on, then
+for every controller), every controller in one batched `run_trials` (`stabilisers.side_by_side`): the 40 s warm-up from sensor power-on, then
 `--seconds` scored, ground truth. Per condition and controller: mean deck and Nest tilt,
 efficacy, the share below 1 deg, the legs' stop hits per minute and the leg speed at the hits
 (mean, max; `nest_mjx.evaluation.trials.STOP_MARGIN_M`), and whether the physics went non-finite.
@@ -38,6 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from eval import git_commit, policy_stabiliser  # noqa: E402
+from nest_mjx.control.stabilisers import baseline, side_by_side  # noqa: E402
 from nest_mjx.evaluation import trials  # noqa: E402
 from nest_mjx.evaluation.metrics import efficacy_pct  # noqa: E402
 from nest_mjx.evaluation.report import WARMUP_S  # noqa: E402
@@ -96,37 +97,42 @@ def validity(deck_tilt_deg: float, hs_m: float, freeboard: float) -> str:
 
 
 def run(controllers: list[str], seconds: float, seed: int, weights: str) -> dict:
-    """Every controller in every condition: the JSON record."""
+    """Every controller in every condition, side by side in one batched run: the JSON record."""
     from agents.inference import Policy
 
     commit, dirty = git_commit()  # the code as it is when the run starts
     facts, freeboard = sea_facts(CONDITIONS), freeboard_m()
-    seeds = np.full(len(CONDITIONS), seed)
+    named = [policy_stabiliser(Policy.load(weights)) if c == "sac" else baseline(c, trials.default_simulator())
+             for c in controllers]
+    act, memory = side_by_side(named)
+    which = np.repeat(np.arange(len(controllers)), len(CONDITIONS))
+    tiled = lambda values: np.tile(np.asarray(values), len(controllers))  # noqa: E731
+    start = time.perf_counter()
+    out = trials.run_trials("side_by_side", tiled([c.wind_speed for c in CONDITIONS]),
+                            tiled([c.direction_deg for c in CONDITIONS]), np.full(which.size, seed), warmup_s=WARMUP_S,
+                            scored_s=seconds, omega_c=tiled([f["omega_c"] for f in facts]),
+                            stabiliser=(act, which, memory), per_env=True)
+    wall = time.perf_counter() - start
     rows = []
-    for controller in controllers:
-        learned = {"stabiliser": policy_stabiliser(Policy.load(weights))} if controller == "sac" else {}
-        start = time.perf_counter()
-        out = trials.run_trials(controller, np.array([c.wind_speed for c in CONDITIONS]),
-                                np.array([c.direction_deg for c in CONDITIONS]), seeds, warmup_s=WARMUP_S,
-                                scored_s=seconds, omega_c=np.array([f["omega_c"] for f in facts]), **learned)
-        wall = time.perf_counter() - start
-        for i, (condition, fact) in enumerate(zip(CONDITIONS, facts)):
-            deck, nest = float(out["mean_deck_tilt_deg"][i]), float(out["mean_nest_tilt_deg"][i])
-            rows.append({
-                "condition": condition.name, "controller": controller, "wind_speed_mps": condition.wind_speed,
-                "direction_deg": condition.direction_deg, **fact,
-                "nonfinite": bool(out["nonfinite"][i]),
-                "mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest,
-                "efficacy_pct": float(efficacy_pct(deck, nest)), "below_1deg_pct": float(out["below_1deg_pct"][i]),
-                "stop_hits_per_min": float(out["stop_hits_per_min"][i]),
-                "stop_hit_speed_mean_mps": float(out["stop_hit_speed_mean_mps"][i]),
-                "stop_hit_speed_max_mps": float(out["stop_hit_speed_max_mps"][i]),
-                "validity": validity(deck, fact["hs_m"], freeboard) if math.isfinite(deck) else "non-finite",
-            })
-        print(f"{controller}: {len(CONDITIONS)} conditions, {seconds:g} s scored each, {wall:.0f} s wall", flush=True)
+    for i in range(which.size):
+        condition, fact = CONDITIONS[i % len(CONDITIONS)], facts[i % len(CONDITIONS)]
+        deck, nest = float(out["mean_deck_tilt_deg"][i]), float(out["mean_nest_tilt_deg"][i])
+        rows.append({
+            "condition": condition.name, "controller": controllers[which[i]], "wind_speed_mps": condition.wind_speed,
+            "direction_deg": condition.direction_deg, **fact,
+            "nonfinite": bool(out["nonfinite"][i]),
+            "mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest,
+            "efficacy_pct": float(efficacy_pct(deck, nest)), "below_1deg_pct": float(out["below_1deg_pct"][i]),
+            "stop_hits_per_min": float(out["stop_hits_per_min"][i]),
+            "stop_hit_speed_mean_mps": float(out["stop_hit_speed_mean_mps"][i]),
+            "stop_hit_speed_max_mps": float(out["stop_hit_speed_max_mps"][i]),
+            "validity": validity(deck, fact["hs_m"], freeboard) if math.isfinite(deck) else "non-finite",
+        })
+    print(f"{len(controllers)} controllers x {len(CONDITIONS)} conditions in one run, {seconds:g} s scored each, "
+          f"{wall:.0f} s wall", flush=True)
     return {"run": {"controllers": controllers, "seconds": seconds, "warmup_s": WARMUP_S, "seed": seed,
                     "weights": weights if "sac" in controllers else None, "freeboard_m": freeboard,
-                    "device": jax.devices()[0].device_kind, "commit": commit, "commit_dirty": dirty},
+                    "device": jax.devices()[0].device_kind, "wall_s": wall, "commit": commit, "commit_dirty": dirty},
             "rows": rows}
 
 

@@ -22,9 +22,8 @@ sys.path.insert(0, ROOT)  # eval.py, for the SAC policy
 
 import eval as eval_cli  # noqa: E402
 from agents.inference import Policy  # noqa: E402
-from nest_mjx.control.stabilisers import Stabiliser, StabiliserObs, baseline  # noqa: E402
+from nest_mjx.control.stabilisers import Stabiliser, baseline, side_by_side as switch  # noqa: E402
 from nest_mjx.evaluation.trials import CONTROLLERS, CPU_CHUNK, rollout_metrics  # noqa: E402
-from nest_mjx.sim.low_level import Command  # noqa: E402
 from nest_mjx.sim.simulator import SimConfig, SimState, Simulator  # noqa: E402
 from waves import SeaState, WaveGrid, make_spectrum  # noqa: E402
 from waves.field import directional_variance  # noqa: E402
@@ -169,14 +168,7 @@ def side_by_side(sim: Simulator, weights: str = os.path.join(ROOT, "weights", "s
     The baselines run at their tuned defaults, sac is the shipped policy (`eval.policy_stabiliser`): every
     controller meets the same seas in one compiled run.
     """
-    named = [baseline(name, sim) for name in CONTROLLERS[:-1]] + [eval_cli.policy_stabiliser(Policy.load(weights))]
-
-    def act(which: jax.Array, obs: StabiliserObs, memory: tuple) -> tuple[Command, tuple]:
-        steps = [fn(params, obs, m) for (fn, params, _), m in zip(named, memory)]
-        pick = lambda *xs: jnp.select([which == i for i in range(len(xs))], xs)  # noqa: E731
-        return jax.tree.map(pick, *[command for command, _ in steps]), tuple(m for _, m in steps)
-
-    return act, tuple(m for _, _, m in named)
+    return switch([baseline(name, sim) for name in CONTROLLERS[:-1]] + [eval_cli.policy_stabiliser(Policy.load(weights))])
 
 
 def plain(sea: GridSea) -> SeaState:

@@ -23,7 +23,7 @@ import pytest
 from agents.inference import Policy
 from agents.jax_policy import apply_policy, policy_params
 from nest_mjx.rotations import mat_from_rpy
-from nest_mjx.control.stabilisers import baseline, levelling_setpoint, make_policy_stabiliser
+from nest_mjx.control.stabilisers import baseline, levelling_setpoint, make_policy_stabiliser, side_by_side
 from nest_mjx.sim.low_level import Command
 from nest_mjx.evaluation import trials
 from nest_mjx.evaluation.trials import default_simulator, rollout_metrics_jit, run_trials, sea_states
@@ -44,27 +44,18 @@ TUNING_CONTROLLERS = ("locked", "pid_ff")
 SWING, SWING_STEPS = "swing", 100
 
 
+def _swing(params, obs, step):
+    """SWING: full roll rate one way for SWING_STEPS control steps, then the other way (memory: the step count)."""
+    return Command(jnp.array([jnp.where(step // SWING_STEPS % 2 == 0, 1.0, -1.0), 0.0]), jnp.ones(())), step + 1
+
+
 def _switch(sim):
-    """One stabiliser that is CONTROLLERS[i] by its per-env parameter i: the baselines at their tuned defaults,
-    sac the shipped weights/stabiliser.npz, then SWING. Memory: the pid and pid_ff integrals, the step count."""
-    named = {name: baseline(name, sim) for name in CONTROLLERS[:-1]}
+    """(one stabiliser that is (*CONTROLLERS, SWING)[i] by its per-env parameter i, its memory): the baselines at their
+    tuned defaults, sac the shipped weights/stabiliser.npz (`side_by_side`)."""
     params, activation = policy_params(Policy.load(str(ROOT / "weights" / "stabiliser.npz")))
     sac = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
-
-    def switch(which, obs, memory):
-        pid_integral, pid_ff_integral, step = memory
-        commands = [
-            named["locked"][0]((), obs, ())[0],
-            (pid := named["pid"][0](named["pid"][1], obs, pid_integral))[0],
-            named["feedforward"][0](named["feedforward"][1], obs, ())[0],
-            (pid_ff := named["pid_ff"][0](named["pid_ff"][1], obs, pid_ff_integral))[0],
-            sac(params, obs, ())[0],
-            Command(jnp.array([jnp.where(step // SWING_STEPS % 2 == 0, 1.0, -1.0), 0.0]), jnp.ones(())),
-        ]
-        command = jax.tree.map(lambda *xs: jnp.select([which == i for i in range(len(xs))], xs), *commands)
-        return command, (pid[1], pid_ff[1], step + 1)
-
-    return switch
+    return side_by_side([baseline(name, sim) for name in CONTROLLERS[:-1]]
+                        + [(sac, params, ()), (_swing, (), jnp.zeros((), jnp.int32))])
 
 
 @pytest.fixture(scope="module")
@@ -78,9 +69,9 @@ def results() -> dict[str, dict[str, np.ndarray]]:
     index = {c: i for i, c in enumerate((*CONTROLLERS, SWING))}
     which = jnp.asarray(np.concatenate([np.full(len(seeds), index[c]) for c, _, _, seeds in runs]))
     sea = sea_states(*(np.concatenate([run[i] for run in runs]) for i in (1, 2, 3)))
-    memory = (jnp.zeros(2, jnp.float32), jnp.zeros(2, jnp.float32), jnp.zeros((), jnp.int32))
     dt = sim.config.control_dt
-    out = jax.device_get(rollout_metrics_jit(sim, _switch(sim), which, memory, sea, round(WARMUP_S / dt),
+    switch, memory = _switch(sim)
+    out = jax.device_get(rollout_metrics_jit(sim, switch, which, memory, sea, round(WARMUP_S / dt),
                                              round(SCORED_S / dt), per_env_params=True))
     assert not out["nonfinite"].any()
     split = np.cumsum([len(run[3]) for run in runs])[:-1]

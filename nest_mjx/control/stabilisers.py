@@ -227,6 +227,19 @@ def make_policy_stabiliser(act: Callable[[Any, jax.Array], jax.Array]) -> Stabil
     return policy
 
 
+def side_by_side(stabilisers: list[tuple[Stabiliser, Any, Any]]) -> tuple[Stabiliser, Any]:
+    """(one stabiliser that is `stabilisers[i]` = (fn, params, memory) in the envs whose parameter is i, its initial
+    memory): several controllers meet the same seas in one compiled run (`rollout_metrics(..., per_env_params=True)`,
+    `run_trials(..., per_env=True)`). Every controller is computed in every env and the env's own is picked."""
+
+    def act(which: jax.Array, obs: StabiliserObs, memory: tuple) -> tuple[Command, tuple]:
+        steps = [fn(params, obs, m) for (fn, params, _), m in zip(stabilisers, memory)]
+        pick = lambda *xs: jnp.select([which == i for i in range(len(xs))], xs)  # noqa: E731
+        return jax.tree.map(pick, *[command for command, _ in steps]), tuple(m for _, m in steps)
+
+    return act, tuple(m for _, _, m in stabilisers)
+
+
 def baseline(name: str, sim: Simulator) -> tuple[Stabiliser, Any, Any]:
     """A named baseline stabiliser with its default params and initial memory (per env)."""
     max_rate, dt = sim.config.low_level.max_rate, sim.config.control_dt
@@ -258,6 +271,7 @@ __all__ = [
     "make_pid_ff",
     "make_policy_stabiliser",
     "observe",
+    "side_by_side",
     "observe_one",
     "tuned_gains_record",
 ]

@@ -156,13 +156,15 @@ def run_trials(
     trajectory_of: int | None = None,
     progress: Callable[[int], None] | None = None,
     omega_c: np.ndarray | None = None,
+    per_env: bool = False,
 ) -> dict[str, Any]:
     """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
     `sim` defaults to `default_simulator()`; another one (other sensors, say) asks a what-if.
     Returns per-trial numpy arrays: mean_deck_tilt_deg, mean_nest_tilt_deg, below_1deg_pct, nonfinite, and the stop
     hits: stop_hits_per_min (the three legs together), stop_hit_speed_mean_mps and stop_hit_speed_max_mps (nan where
-    none); `omega_c` (per trial) replaces the fetch-limited sea's inverse wave age;
+    none); `omega_c` (per trial) replaces the fetch-limited sea's inverse wave age; `per_env`: the stabiliser's
+    params carry one entry per trial on a leading axis (`stabilisers.side_by_side`: several controllers in one run);
     with `trajectory_of` = i (0-based), also `trajectory`: trial i's `Trajectory` (numpy), from the same run.
     `progress(k)` is called as each chunk of trials finishes, with how many of the n it held (a progress bar's update).
     """
@@ -179,8 +181,9 @@ def run_trials(
                          None if omega_c is None else np.broadcast_to(np.asarray(omega_c), (n,))[idx])
         # Always traced with a trajectory (one env's few floats a step), so that a recorded and an
         # unrecorded evaluation of the same shape share one compilation.
-        out = rollout_metrics_jit(sim, stabiliser, params, memory, sea, round(warmup_s / dt), round(scored_s / dt),
-                                  trajectory=True, trajectory_env=(trajectory_of or 0) % chunk)
+        chunk_params = jax.tree.map(lambda x: np.asarray(x)[idx], params) if per_env else params
+        out = rollout_metrics_jit(sim, stabiliser, chunk_params, memory, sea, round(warmup_s / dt), round(scored_s / dt),
+                                  per_env_params=per_env, trajectory=True, trajectory_env=(trajectory_of or 0) % chunk)
         frames = out.pop("trajectory")
         if trajectory_of is not None and start <= trajectory_of < start + chunk:
             one_sea = jax.tree.map(lambda x: x[trajectory_of - start], sea)
