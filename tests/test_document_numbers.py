@@ -246,7 +246,8 @@ MISSION_RECORDS = ROOT / "bench" / "results" / "cpu-mission-paper"
 #: (deck, lander) -> the row's label in BENCHMARKS.md's mission tables (record `{deck}_{lander}.json`).
 MISSION_ROWS = {("sac", "classical"): "classical (thermal marker + LiDAR)",
                 ("sac", "scripted"): "scripted (ground truth, the reference)",
-                **{(deck, "scripted"): f"{deck} deck" for deck in ("locked", "pid", "feedforward", "pid_ff")}}
+                **{(deck, lander): f"{deck} deck, {lander}" for deck in ("locked", "pid", "feedforward", "pid_ff")
+                   for lander in ("classical", "scripted")}}
 README_LANDED = {"classical": r"the classical lander lands {} of the 5", "scripted": r"the scripted reference {},"}
 
 
