@@ -4,7 +4,7 @@
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
 # 4 x 85 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal
+#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal extreme
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -58,6 +58,8 @@ for stage in $stages; do
             for c in pid feedforward pid_ff sac; do
                 step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --mission off --json "$out/ideal1000_$c.json"
             done ;;
+        extreme)  # issue 17: one simulated hour per condition and controller, all 48 trials in one scan
+            step 560 extreme python3 bench/extreme_seas.py --seconds 3600 --weights "$policy" --json "$out/extreme_seas.json" ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;
     esac
 done
