@@ -6,10 +6,10 @@ The conditions (`CONDITIONS`): no wind; a 15 m/s gale (fetch-limited, as every t
 wind (6 m/s) with the inverse wave age at both ends of ECKV's range (Omega_c 0.84, fully
 developed; 5, very young) instead of the fetch's; and the rough sea travelling toward each of
 eight directions around the circle. Each condition is one trial (seed `--seed`, the same seas
-for every controller), every controller in one batched `run_trials` (`stabilisers.side_by_side`): the 40 s warm-up from sensor power-on, then
-`--seconds` scored, ground truth. Per condition and controller: mean deck and Nest tilt,
-efficacy, the share below 1 deg, the legs' stop hits per minute and the leg speed at the hits
-(mean, max; `nest_mjx.evaluation.trials.STOP_MARGIN_M`), and whether the physics went non-finite.
+for every controller), every controller in one batched `run_trials` (`stabilisers.side_by_side`):
+the 40 s warm-up from sensor power-on, then `--seconds` scored, ground truth. Per condition and
+controller: mean deck and Nest tilt, efficacy, the share below 1 deg, the legs' stop hits per minute and the leg
+speed at the hits (mean, max; `nest_mjx.evaluation.trials.STOP_MARGIN_M`), and whether the physics went non-finite.
 
 Rows outside the model's validity are marked, not dropped (`validity`): with no wind there is no
 deck tilt to compensate (efficacy is noise over nothing); where the significant crest (Hs / 2 of
@@ -45,7 +45,8 @@ from nest_mjx.evaluation.report import WARMUP_S  # noqa: E402
 from nest_mjx.vessel.hull import HullParams, hull_mesh, hydrostatic_properties  # noqa: E402
 from waves import WaveGrid, make_sea_states  # noqa: E402
 from waves.field import directional_variance  # noqa: E402
-from waves.spectra import OMEGA_C_RANGE  # noqa: E402
+from waves.sea_state import FETCH_M  # noqa: E402
+from waves.spectra import OMEGA_C_RANGE, eckv_omega_c_from_fetch  # noqa: E402
 
 ROUGH_WIND = 6.0  # m/s, the paper's rough sea state
 
@@ -70,14 +71,14 @@ NO_DECK_TILT_DEG = 0.2
 
 
 def sea_facts(conditions: tuple[Condition, ...], grid: WaveGrid = WaveGrid()) -> list[dict[str, float]]:
-    """Per condition: its Omega_c and the Hs its FFT tile resolves (m)."""
-    sea = make_sea_states(np.array([c.wind_speed for c in conditions]), np.array([c.direction_deg for c in conditions]),
-                          jax.random.PRNGKey(0))
-    omega_c = np.where([c.omega_c is None for c in conditions], np.asarray(sea.omega_c),
-                       [c.omega_c or 0.0 for c in conditions]).astype(np.float32)
-    sea = sea._replace(omega_c=jax.numpy.asarray(omega_c))
+    """Per condition: its Omega_c (the fetch-limited one where the condition names none) and the Hs its FFT tile
+    resolves (m)."""
+    wind = np.array([c.wind_speed for c in conditions], np.float32)
+    omega_c = np.array([float(eckv_omega_c_from_fetch(u, FETCH_M)) if c.omega_c is None else c.omega_c
+                        for u, c in zip(wind, conditions)], np.float32)
+    sea = make_sea_states(wind, np.array([c.direction_deg for c in conditions]), jax.random.PRNGKey(0), omega_c)
     variance, _ = directional_variance(grid, sea)
-    hs = 4.0 * np.sqrt(np.sum(np.asarray(variance, np.float64), axis=tuple(range(1, np.ndim(variance)))))
+    hs = 4.0 * np.sqrt(np.asarray(variance, np.float64).reshape(len(conditions), -1).sum(axis=1))
     return [{"omega_c": float(o), "hs_m": float(h)} for o, h in zip(omega_c, hs)]
 
 

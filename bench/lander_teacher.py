@@ -6,7 +6,8 @@
 Each floor trains the lander from the same seed on tests/test_lander.py's short task (calm, locked deck, no
 warm-up, 1-1.5 m out and 4.5-5 m up; 8 envs x 16 decisions x `--epochs`), the teacher's weight falling linearly
 from 1 to the floor over the run, and prints the greedy lander's mean distance to the pad after 4 s from the 8
-starts its training began from (the trainer's first resets: no reset of its own to compile), untrained and trained. train.py holds the weight at 1 below 256 envs (`imitation_floor=1.0`) from this.
+starts its training began from (the trainer's first resets: no reset of its own to compile), untrained and
+trained. train.py holds the weight at 1 below 256 envs (`imitation_floor=1.0`) from this.
 """
 
 from __future__ import annotations

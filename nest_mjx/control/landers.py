@@ -161,7 +161,8 @@ def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float,
         centroid = jnp.sum(profile * centre) / jnp.maximum(total, 1e-9)
         hot = profile > 0.0
         first, last = jnp.argmax(hot), size - 1 - jnp.argmax(hot[::-1])
-        return jnp.where(hot[0] & ~hot[-1], last + 1.0 - half_px, jnp.where(hot[-1] & ~hot[0], first + half_px, centroid))
+        from_far_edge = jnp.where(hot[0], last + 1.0 - half_px, first + half_px)  # the edge in view, less half a border
+        return jnp.where(hot[0] != hot[-1], from_far_edge, centroid)
 
     row, col = along(weight.sum(axis=1)), along(weight.sum(axis=0))
     offset = jnp.stack([0.5 * size - row, 0.5 * size - col]) / focal * height
@@ -197,7 +198,7 @@ def sensor_lander(
     lidar_height = jnp.nanmedian(jnp.where(ring > 0.0, ring, jnp.nan)) - STAND_HEIGHT
     height = jnp.where(jnp.isfinite(lidar_height), lidar_height, memory.height)
     found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, render.thermal.fov_deg,
-                                  render.marker.half_side - render.marker.cell)
+                                  render.marker.border_half_side)
     found = found & (obs["mask"][1] > 0.0)
     vessel_found, vessel = vessel_offset(obs["lidar"], render.lidar)
     fresh = found & memory.seen

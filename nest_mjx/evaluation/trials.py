@@ -7,9 +7,10 @@ and the sensor noise, so every controller meets the same seas) run for `warmup_s
 Nest is below 1 deg are taken from ground truth (never from the sensors), and so are
 the stop hits: a leg arriving at an end of its stroke (within `STOP_MARGIN_M`), counted
 on arrival with the leg's speed then, and counted again only once it has been back over
-`STOP_REARM_M` from the end (a leg resting at the stop jitters across any one line). The drivers clip the legs' targets to the stroke
-(`nest_mjx.nest.leg_drivers`), so a hit is the stabiliser asking for more than the Nest
-can give, and its speed what an end stop would have to take.
+`STOP_REARM_M` from the end (a leg resting at the stop jitters across any one line). The
+drivers clip the legs' targets to the stroke (`nest_mjx.nest.leg_drivers`), so a hit is the
+stabiliser asking for more than the Nest can give, and its speed what an end stop would
+have to take.
 """
 
 from __future__ import annotations
@@ -124,8 +125,8 @@ def rollout_metrics(
 
     zeros = jnp.zeros(batch, jnp.float32)
     sums = {"deck": zeros, "nest": zeros, "below": zeros, "change": zeros, "last": jnp.zeros((batch, 2), jnp.float32),
-            "nonfinite": jnp.zeros(batch, bool), "armed": stop_distance(state) > STOP_MARGIN_M, "stop_hits": jnp.zeros(batch, jnp.int32),
-            "stop_hit_speed_sum": zeros, "stop_hit_speed_max": zeros}
+            "nonfinite": jnp.zeros(batch, bool), "armed": stop_distance(state) > STOP_MARGIN_M,
+            "stop_hits": jnp.zeros(batch, jnp.int32), "stop_hit_speed_sum": zeros, "stop_hit_speed_max": zeros}
     (_, _, sums), frames = jax.lax.scan(body, (state, memory, sums), jnp.arange(warmup_steps + scored_steps))
     out = {
         "mean_deck_tilt": sums["deck"] / scored_steps,
@@ -182,8 +183,9 @@ def run_trials(
         # Always traced with a trajectory (one env's few floats a step), so that a recorded and an
         # unrecorded evaluation of the same shape share one compilation.
         chunk_params = jax.tree.map(lambda x: np.asarray(x)[idx], params) if per_env else params
-        out = rollout_metrics_jit(sim, stabiliser, chunk_params, memory, sea, round(warmup_s / dt), round(scored_s / dt),
-                                  per_env_params=per_env, trajectory=True, trajectory_env=(trajectory_of or 0) % chunk)
+        out = rollout_metrics_jit(sim, stabiliser, chunk_params, memory, sea, round(warmup_s / dt),
+                                  round(scored_s / dt), per_env_params=per_env, trajectory=True,
+                                  trajectory_env=(trajectory_of or 0) % chunk)
         frames = out.pop("trajectory")
         if trajectory_of is not None and start <= trajectory_of < start + chunk:
             one_sea = jax.tree.map(lambda x: x[trajectory_of - start], sea)

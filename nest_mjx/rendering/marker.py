@@ -51,6 +51,11 @@ class MarkerSpec:
         """Half side of the whole square (m)."""
         return 0.5 * self.cells * self.cell
 
+    @property
+    def border_half_side(self) -> float:
+        """Half side of the heated border's outer edge (m): one quiet-zone cell inside the square."""
+        return self.half_side - self.cell
+
     def albedo_grid(self) -> np.ndarray:
         """(cells, cells) reflectance: quiet zone 1, border 0, the code's bits."""
         grid = np.ones((self.cells, self.cells), np.float32)
