@@ -16,7 +16,7 @@ log="$out/session.log"
 policy="$out/mixed/policy.npz"
 [ -f "$policy" ] || policy=weights/stabiliser.npz
 controllers="locked pid feedforward pid_ff sac"
-active="sac pid_ff feedforward pid"  # every run reports its own deck tilt, so locked's table adds nothing at 1000
+active=${ACTIVE:-sac pid_ff feedforward pid}  # (env ACTIVE overrides) every run reports its own deck tilt, so locked's table adds nothing at 1000
 step() {  # step SECONDS NAME CMD... : run one stage under a time limit, logged
     local limit=$1 name=$2; shift 2
     echo "=== $name ($(date +%T), limit ${limit} s)" | tee -a "$log"
@@ -36,7 +36,7 @@ for stage in $stages; do
         sweepsmall) step 170 fft_sweep_small python3 bench/fft_fused_bench.py --sweep small --batches 4096 16384 --json "$out/fft_sweep.json" ;;
         coldstart) step 100 cold_start python3 bench/cold_start.py --seas 96 --controllers pid feedforward --json "$out/cold_start.json" ;;
         tune)
-            step 300 tune_baselines python3 bench/tune_baselines.py --grid full --write
+            step 420 tune_baselines python3 bench/tune_baselines.py --grid full --write
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
