@@ -95,6 +95,7 @@ def stabiliser_recipe(settings: dict) -> Recipe:
     from agents.sac import SACConfig
     from agents.sac_train import SACTrainConfig, make_train
     from nest_mjx.envs.stabiliser import make_training_env
+    from nest_mjx.evaluation.report import WARMUP_S
     from nest_mjx.sensors.suite import SENSOR_SUITES
     from nest_mjx.sim.simulator import SimConfig
 
@@ -116,17 +117,21 @@ def stabiliser_recipe(settings: dict) -> Recipe:
     init_fn, epoch_fn = make_train(env, config)
 
     def row(m: dict, elapsed: float) -> dict:
-        deck, nest = m["env/deck_tilt_deg"], m["env/nest_tilt_deg"]
+        scored = m["env/scored"]  # the share of the epoch's steps past the warm-up after power-on, as the trials score
+        deck, nest, below = (m[f"env/{k}"] / scored if scored > 0 else math.nan
+                             for k in ("deck_tilt_deg", "nest_tilt_deg", "below_1deg"))
         return {
             "steps_per_s": config.env_steps_per_epoch / elapsed,
             "efficacy_pct": 100.0 * (1.0 - nest / deck) if deck > 0 else math.nan,
-            "below_1deg_pct": 100.0 * m["env/below_1deg"], "nest_tilt_deg": nest, "deck_tilt_deg": deck,
+            "below_1deg_pct": 100.0 * below, "nest_tilt_deg": nest, "deck_tilt_deg": deck, "scored_pct": 100.0 * scored,
             "reward": m["reward"], "nonfinite_total": int(m["nonfinite_total"]), **{k: m[k] for k in SAC_DIAGNOSTICS},
         }
 
     def line(r: dict) -> str:
-        return (f"efficacy {r['efficacy_pct']:.1f} %  below 1 deg {r['below_1deg_pct']:.1f} %  Nest {r['nest_tilt_deg']:.3f} deg  "
-                f"non-finite {r['nonfinite_total']}  alpha {r['alpha']:.2g}  entropy {r['entropy']:.2f}  Q {r['q_mean']:.1f}")
+        scored = (f"efficacy {r['efficacy_pct']:.1f} %  below 1 deg {r['below_1deg_pct']:.1f} %  Nest {r['nest_tilt_deg']:.3f} deg"
+                  if r["scored_pct"] > 0 else f"efficacy n/a (no env {WARMUP_S:g} s past power-on yet)")
+        return (f"{scored}  non-finite {r['nonfinite_total']}  alpha {r['alpha']:.2g}  entropy {r['entropy']:.2f}  "
+                f"Q {r['q_mean']:.1f}")
 
     def export(state: Any) -> Any:
         ts = state.train_state

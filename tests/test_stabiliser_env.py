@@ -12,6 +12,7 @@ from brax.envs.base import State, Wrapper
 
 from nest_mjx.envs.autoreset import StaggeredEpisodes
 from nest_mjx.envs.stabiliser import NestStabiliserEnv, make_training_env
+from nest_mjx.evaluation.report import WARMUP_S
 
 EPISODE = 6
 BATCH = 3
@@ -19,16 +20,15 @@ BATCH = 3
 
 @pytest.fixture(scope="module")
 def env_reset():
-    """The batched training env and its compiled reset (BATCH envs)."""
+    """The batched training env and its compiled reset and step (BATCH envs)."""
     env = make_training_env("rough", EPISODE, stagger=False)  # in step, so the time limit lands on a known step
-    return env, jax.jit(env.reset, compiler_options=CHEAP_COMPILE)
+    return env, jax.jit(env.reset, compiler_options=CHEAP_COMPILE), jax.jit(env.step, compiler_options=CHEAP_COMPILE)
 
 
 @pytest.fixture(scope="module")
 def rollout(env_reset):
     """Two episodes and a bit of three envs, with a non-finite state injected into env 1."""
-    env, reset = env_reset
-    step = jax.jit(env.step, compiler_options=CHEAP_COMPILE)
+    _, reset, step = env_reset
     state = reset(jax.random.split(jax.random.PRNGKey(0), BATCH))
     trace = [state]
     for i in range(2 * EPISODE + 1):
@@ -61,7 +61,7 @@ def test_time_limit_truncates_and_restarts_on_a_fresh_sea(rollout) -> None:
 
 
 def test_resets_draw_seas_from_every_direction(env_reset) -> None:
-    _, reset = env_reset  # compiled already for the rollout: eight more resets cost no compile
+    _, reset, _ = env_reset  # compiled already for the rollout: eight more resets cost no compile
     keys = jax.random.split(jax.random.PRNGKey(1), 8 * BATCH).reshape(8, BATCH, -1)
     deg = np.degrees(np.concatenate([np.asarray(reset(k).pipeline_state.sea.wind_direction) for k in keys]))
     assert np.all((0.0 <= deg) & (deg < 360.0))
@@ -77,12 +77,20 @@ def test_nonfinite_state_ends_that_env_only(rollout) -> None:
     assert np.all(np.isfinite(np.asarray(rollout[-1].pipeline_state.data.qpos)))
 
 
-def test_reward_tracks_nest_tilt(rollout) -> None:
-    state = rollout[EPISODE - 1]
-    tilt = np.asarray(state.metrics["nest_tilt_deg"])
-    reward = np.asarray(state.reward)
-    expected = -tilt - 0.5 * (tilt > 1.0)  # zero action: no smoothness term
-    assert np.allclose(reward, expected, atol=1e-4)
+def test_metrics_score_after_the_warmup_and_the_reward_tracks_the_tilt(env_reset, rollout) -> None:
+    """The logged tilts count from WARMUP_S after power-on, as the trials score; the reward pays for every step."""
+    _, _, step = env_reset
+    state = rollout[1]  # clean in every env
+    power_on = np.array([WARMUP_S - 0.03, WARMUP_S - 0.01, WARMUP_S + 5.0], np.float32)  # the step adds 0.02 s
+    state = step(state.replace(info={**state.info, "power_on_s": jnp.asarray(power_on)}), jnp.zeros((BATCH, 2)))
+    np.testing.assert_allclose(np.asarray(state.info["power_on_s"]), power_on + 0.02, atol=1e-5)
+    scored = np.asarray(state.metrics["scored"])
+    assert scored.tolist() == [0.0, 1.0, 1.0]
+    tilt, reward = np.asarray(state.metrics["nest_tilt_deg"]), np.asarray(state.reward)
+    assert tilt[0] == 0.0 and reward[0] < 0.0  # unscored, still rewarded
+    assert np.all(tilt[1:] > 0.0)
+    np.testing.assert_allclose(reward[1:], -tilt[1:] - 0.5 * (tilt[1:] > 1.0), atol=1e-4)  # zero action: no smoothness
+    assert np.all(np.asarray(state.metrics["deck_tilt_deg"])[1:] > 0.0)
 
 
 class _CompiledReset(Wrapper):
@@ -102,7 +110,7 @@ def test_staggered_first_episodes_end_apart(env_reset) -> None:
     episode = 40
     default = make_training_env("rough", episode)
     assert isinstance(default, StaggeredEpisodes) and default.episode_steps == episode  # staggered unless asked not to be
-    env, reset = env_reset
+    env, reset, _ = env_reset
     staggered = StaggeredEpisodes(_CompiledReset(env, reset), episode)
     keys = jax.random.split(jax.random.PRNGKey(1), 6 * BATCH).reshape(6, BATCH, -1)
     steps = np.concatenate([np.asarray(staggered.reset(k).info["steps"]) for k in keys])

@@ -21,7 +21,10 @@ ground truth (the policy never sees it):
     r = -(Nest tilt / 1 deg) - 0.5 [Nest tilt > 1 deg] - 0.02 |a_t - a_{t-1}|^2
 
 so it pays for a low mean tilt (the paper's efficacy), for time below 1 deg, and a
-little for smooth commands. A non-finite physics state sets `info["nonfinite"]` and
+little for smooth commands. The logged metrics (`State.metrics`) count only the steps the evaluation
+scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the tilts are zeroed outside
+it), so the training efficacy is the evaluation's measure and not diluted by the cold start every
+episode begins with (the reward still covers every step). A non-finite physics state sets `info["nonfinite"]` and
 ends the episode; `FreshSeaAutoReset` then restarts it on a fresh sea.
 
 Training wraps it in `FreshSeaAutoReset` (`nest_mjx.envs.autoreset`): a finished env
@@ -39,6 +42,7 @@ from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 from nest_mjx.sim.simulator import Command, SimConfig, Simulator
 from nest_mjx.control.stabilisers import observe_one
 from nest_mjx.envs.autoreset import FreshSeaAutoReset, StaggeredEpisodes
+from nest_mjx.evaluation.report import WARMUP_S
 from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
@@ -76,8 +80,9 @@ class NestStabiliserEnv(Env):
         sim_state = self.sim.settle_on_surface(self.sim.reset_one(k_sim, *one))
         obs = observe_one(self.sim, sim_state).vector()
         zero = jnp.zeros((), jnp.float32)
-        info = {"rng": k_next, "last_action": jnp.zeros(2, jnp.float32), "nonfinite": jnp.zeros((), bool)}
-        metrics = {"nest_tilt_deg": zero, "deck_tilt_deg": zero, "below_1deg": zero}
+        info = {"rng": k_next, "last_action": jnp.zeros(2, jnp.float32), "nonfinite": jnp.zeros((), bool),
+                "power_on_s": zero}
+        metrics = {"nest_tilt_deg": zero, "deck_tilt_deg": zero, "below_1deg": zero, "scored": zero}
         return State(pipeline_state=sim_state, obs=obs, reward=zero, done=zero, metrics=metrics, info=info)
 
     def step(self, state: State, action: jax.Array) -> State:
@@ -89,12 +94,15 @@ class NestStabiliserEnv(Env):
         reward = -nest / ONE_DEG - 0.5 * (nest > ONE_DEG) - 0.02 * smooth
         bad = sim_state.nonfinite
         obs = jnp.where(bad, 0.0, observe_one(self.sim, sim_state).vector())
+        power_on_s = state.info["power_on_s"] + self.sim.config.control_dt
+        scored = (power_on_s > WARMUP_S).astype(jnp.float32)
         metrics = {
-            "nest_tilt_deg": jnp.rad2deg(nest),
-            "deck_tilt_deg": jnp.rad2deg(deck),
-            "below_1deg": (nest < ONE_DEG).astype(jnp.float32),
+            "nest_tilt_deg": scored * jnp.rad2deg(nest),
+            "deck_tilt_deg": scored * jnp.rad2deg(deck),
+            "below_1deg": scored * (nest < ONE_DEG),
+            "scored": scored,
         }
-        info = {**state.info, "last_action": action, "nonfinite": bad}
+        info = {**state.info, "last_action": action, "nonfinite": bad, "power_on_s": power_on_s}
         return state.replace(
             pipeline_state=sim_state,
             obs=obs,
