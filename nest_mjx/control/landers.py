@@ -19,18 +19,21 @@ Two reference landers share one guidance law (`guidance`: align, descend in a co
 the scripted lander (`scripted_lander`), the upper reference, feeds it the env's privileged
 truth (`info["truth"]`), never available to a deployed policy; the classical sensor-based
 lander (`sensor_lander`) feeds it what the observation shows: the heated marker's centroid
-in the thermal image, the LiDAR's height and the offset's rate of change (and, while the
-marker is out of the thermal camera's view, the vessel as the LiDAR sees it).
+in the thermal image, the LiDAR's height and its own navigation velocity less the pad's (dead-reckoned low over the
+pad, where the image no longer holds the whole marker; while the marker is out of the thermal camera's view higher
+up, it heads for the vessel as the LiDAR sees it).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Mapping, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from nest_mjx.rendering import LidarSpec, RenderConfig
+from nest_mjx.rotations import rpy_from_quat
 from nest_mjx.uav.flight_controller import TwistCommand
 
 #: (name, (vx, vy, vz, yaw rate)) per action id, heading frame (see the module docstring).
@@ -119,22 +122,28 @@ def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
 
 # --- the classical sensor-based lander -------------------------------------------------------
 HOT = 0.7  # thermal display level of the heated border (48 C on the -10..60 C span is 0.83; sea, hull, pad < 0.6)
-VELOCITY_SMOOTHING = 0.3  # share of each new finite-difference velocity in the filtered estimate
+VELOCITY_SMOOTHING = 0.3  # share of each new finite-difference measurement in the pad's filtered velocity
 SOLID_ABOVE_SEA = 0.6  # m above the deepest LiDAR return that counts as the vessel (its deck stands ~0.9 m up)
+#: s of flight on a dead-reckoned offset before it counts as stale (then, low, the lander climbs to look again): about
+#: the final blind descent's length (0.34 m at 0.4 m/s) with a margin, and half the pad's sway period. Chosen, not tuned.
+DEAD_RECKON_S = 1.5
 
 
 class SensorLanderMemory(NamedTuple):
-    """What the sensor-based lander remembers between decisions (heading frame)."""
+    """What the sensor-based lander remembers between decisions."""
 
-    offset: jax.Array  # (2,) m, the marker's last measured offset
+    offset: jax.Array  # (2,) m heading frame: the marker's offset, measured or (below the full view) dead-reckoned
     height: jax.Array  # () m, feet above what the LiDAR sees below
-    rel_vel: jax.Array  # (2,) m/s, filtered UAV velocity relative to the marker
-    seen: jax.Array  # () bool, the marker was seen at the last decision
+    pad_vel: jax.Array  # (2,) m/s world: the pad's horizontal velocity, filtered from the marker's motion
+    uav_vel: jax.Array  # (2,) m/s world: the UAV's own velocity (navigation estimate) at the last decision
+    seen: jax.Array  # () bool, the marker was measured at the last decision
+    unseen_s: jax.Array  # () s since the marker was last measured (inf: never)
 
 
 def sensor_lander_init() -> SensorLanderMemory:
     """Nothing seen yet."""
-    return SensorLanderMemory(jnp.zeros(2), jnp.zeros(()), jnp.zeros(2), jnp.zeros((), bool))
+    return SensorLanderMemory(jnp.zeros(2), jnp.zeros(()), jnp.zeros(2), jnp.zeros(2), jnp.zeros((), bool),
+                              jnp.full((), jnp.inf))
 
 
 def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float,
@@ -183,38 +192,66 @@ def vessel_offset(lidar: jax.Array, spec: LidarSpec) -> tuple[jax.Array, jax.Arr
     return jnp.sum(weight) >= 3.0, xy / jnp.maximum(jnp.sum(weight), 1.0)
 
 
+def full_view_height(render: RenderConfig) -> float:
+    """Camera height (m) above the pad below which the thermal image can no longer hold the whole heated border."""
+    return render.marker.border_half_side / math.tan(math.radians(0.5 * render.thermal.fov_deg))
+
+
 def sensor_lander(
     obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, render: RenderConfig
 ) -> tuple[jax.Array, SensorLanderMemory]:
     """One env's action id () and memory from its observation alone, `dt` s after the last.
 
-    The marker's centre in the thermal image (`marker_offset`) at the height the
-    LiDAR's innermost ring gives (median return; the last height without one), the
-    relative velocity from successive marker offsets (filtered), then `guidance`. With the
-    marker out of the thermal camera's narrower view (or the camera dropped) it heads for
-    the vessel the LiDAR sees (`vessel_offset`); with neither, it holds.
+    The marker's centre in the thermal image (`marker_offset`) at the height the LiDAR's
+    innermost ring gives (median return; the last height without one). The relative
+    velocity is the UAV's own (its navigation estimate, `obs["nav"]`) less the pad's, and
+    the pad's is filtered from successive marker offsets (their change is the relative
+    motion over the interval), so the UAV's own manoeuvres show at once and the marker's
+    noise only in the pad's slower sway. Below `full_view_height` the image holds only
+    parts of the border, whose centre it cannot place (traced on the paper trials: the
+    estimate jumped by up to 0.4 m there, and the marker was lost over the pad's middle,
+    where the lander used to hover, lift off and drift away with the vessel), so it is not
+    measured there. Unmeasured, the offset is dead-reckoned from the last measurement with
+    that relative velocity for `DEAD_RECKON_S` (and on, once within `COMMIT_HEIGHT` of
+    what is below), and `guidance` flies on it: the final descent and the touchdown. Once
+    the reckoning is stale, below `FLARE_HEIGHT` it climbs to look again; higher up (or
+    with the marker never seen, or the camera dropped) it heads for the vessel the LiDAR
+    sees (`vessel_offset`); with neither, it holds.
     """
     ring = obs["lidar"][0]
     lidar_height = jnp.nanmedian(jnp.where(ring > 0.0, ring, jnp.nan)) - STAND_HEIGHT
     height = jnp.where(jnp.isfinite(lidar_height), lidar_height, memory.height)
-    found, offset = marker_offset(obs["thermal"], height + STAND_HEIGHT, render.thermal.fov_deg,
-                                  render.marker.border_half_side)
-    found = found & (obs["mask"][1] > 0.0)
+    camera = height + STAND_HEIGHT
+    found, offset = marker_offset(obs["thermal"], camera, render.thermal.fov_deg, render.marker.border_half_side)
+    measured = found & (obs["mask"][1] > 0.0) & (camera >= full_view_height(render))
+    yaw = rpy_from_quat(obs["nav"][6:10])[2]
+    c, s = jnp.cos(yaw), jnp.sin(yaw)
+    to_heading = jnp.array([[c, s], [-s, c]])  # world -> heading frame (x along the nose, y to port)
+    uav_vel = obs["nav"][3:5]
+    closing = (memory.offset - offset) / dt  # the offset shrinks at the relative velocity (heading frame)
+    pad_measured = 0.5 * (memory.uav_vel + uav_vel) - to_heading.T @ closing  # over the interval just flown
+    pad_vel = jnp.where(measured & memory.seen, memory.pad_vel + VELOCITY_SMOOTHING * (pad_measured - memory.pad_vel),
+                        memory.pad_vel)
+    rel_vel = to_heading @ (uav_vel - pad_vel)
+    unseen_s = jnp.where(measured, 0.0, memory.unseen_s + dt)
+    offset = jnp.where(measured, offset, memory.offset - rel_vel * dt)
+    reckoned = ~measured & ((unseen_s <= DEAD_RECKON_S) | (jnp.isfinite(unseen_s) & (height < COMMIT_HEIGHT)))
     vessel_found, vessel = vessel_offset(obs["lidar"], render.lidar)
-    fresh = found & memory.seen
-    measured = (memory.offset - offset) / dt  # the offset shrinks at the closing velocity
-    rel_vel = jnp.where(fresh, memory.rel_vel + VELOCITY_SMOOTHING * (measured - memory.rel_vel), memory.rel_vel)
     toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(())), ACTION_IDS["hold"])
-    action = jnp.where(found, guidance(offset, rel_vel, height, jnp.zeros(())), toward_vessel)
-    memory = SensorLanderMemory(jnp.where(found, offset, memory.offset), height, rel_vel, found)
+    look_again = jnp.where(height < FLARE_HEIGHT, ACTION_IDS["ascend"], toward_vessel)
+    action = jnp.where(measured | reckoned, guidance(offset, rel_vel, height, jnp.zeros(())), look_again)
+    memory = SensorLanderMemory(jnp.where(measured | reckoned, offset, memory.offset), height, pad_vel, uav_vel,
+                                measured, unseen_s)
     return action.astype(jnp.int32), memory
 
 
 __all__ = [
     "ACTIONS",
     "ACTION_IDS",
+    "DEAD_RECKON_S",
     "STAND_HEIGHT",
     "SensorLanderMemory",
+    "full_view_height",
     "guidance",
     "marker_offset",
     "scripted_lander",
