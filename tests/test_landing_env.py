@@ -221,4 +221,5 @@ def test_the_sensor_lander_dead_reckons_below_the_full_view():
     action, _ = sensor_lander({**obs, "lidar": jnp.asarray(high)}, stale, 0.1, render)
     assert int(action) == ACTION_IDS["ascend"]  # stale and low: climb to look again
     action, _ = sensor_lander({**obs, "lidar": jnp.asarray(high)}, memory, 0.1, render)
-    assert int(action) == ACTION_IDS["descend_slow"]  # fresh: on down over the reckoned pad
+    # fresh: guidance on the reckoned offset, which the relative velocity (0.5 m/s along the nose) carries past the pad
+    assert int(action) == ACTION_IDS["back_slow"]
