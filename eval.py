@@ -57,6 +57,7 @@ from tqdm import tqdm
 from nest_mjx.evaluation import report
 from nest_mjx.cli import FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
+from nest_mjx.sensors.settling import WARMUP_S
 
 CONTROLLERS = ("locked", "pid", "feedforward", "pid_ff", "sac")  # checked again against nest_mjx.evaluation.trials.CONTROLLERS once loaded
 REFERENCE_LANDERS = ("scripted", "classical")  # `nest_mjx.evaluation.mission.reference_lander`
@@ -122,8 +123,8 @@ def _parser() -> OneLineParser:
     parser.add_argument("--json", type=_writable_path, metavar="FILE",
                         help="also write per-trial results and the summary")
     parser.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
-    parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=report.WARMUP_S, metavar="S",
-                        help=f"unscored time from sensor power-on per trial, s (default {report.WARMUP_S:g})")
+    parser.add_argument("--warmup", type=lambda s: _seconds(s, allow_zero=True), default=WARMUP_S, metavar="S",
+                        help=f"unscored time from sensor power-on per trial, s (default {WARMUP_S:g})")
     parser.add_argument("--duration", type=lambda s: _seconds(s, allow_zero=False), metavar="S",
                         help="--mission off: scored time per trial, s (default 60)")
     parser.add_argument("--mission", choices=("on", "off"), default="on",

@@ -95,7 +95,7 @@ def stabiliser_recipe(settings: dict) -> Recipe:
     from agents.sac import SACConfig
     from agents.sac_train import SACTrainConfig, make_train
     from nest_mjx.envs.stabiliser import make_training_env
-    from nest_mjx.evaluation.report import WARMUP_S
+    from nest_mjx.sensors.settling import WARMUP_S
     from nest_mjx.sensors.suite import SENSOR_SUITES
     from nest_mjx.sim.simulator import SimConfig
 

@@ -37,7 +37,8 @@ from nest_mjx.vessel.hull import HullParams
 from nest_mjx.vessel.hydrostatics import DampingParams
 from nest_mjx.sim.simulator import SimConfig, Simulator
 from nest_mjx.control.stabilisers import baseline
-from nest_mjx.evaluation.report import WARMUP_S, paper_plan
+from nest_mjx.evaluation.report import paper_plan
+from nest_mjx.sensors.settling import WARMUP_S
 from nest_mjx.evaluation.trials import rollout_metrics_jit, run_trials, sea_states
 from nest_mjx.vessel.mjcf import VesselConfig
 from waves import WaveGrid

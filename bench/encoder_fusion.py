@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from eval import policy_stabiliser  # noqa: E402
 from nest_mjx.control.stabilisers import baseline, closed_loop  # noqa: E402
-from nest_mjx.evaluation.report import WARMUP_S  # noqa: E402
+from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
 from nest_mjx.evaluation.trials import SENSOR_STREAM, run_trials, sea_states  # noqa: E402
 from nest_mjx.rotations import rpy_from_quat  # noqa: E402
 from nest_mjx.sensors.suite import SensorSuite  # noqa: E402

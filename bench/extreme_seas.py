@@ -41,7 +41,7 @@ from eval import git_commit, policy_stabiliser  # noqa: E402
 from nest_mjx.control.stabilisers import baseline, side_by_side  # noqa: E402
 from nest_mjx.evaluation import trials  # noqa: E402
 from nest_mjx.evaluation.metrics import efficacy_pct  # noqa: E402
-from nest_mjx.evaluation.report import WARMUP_S  # noqa: E402
+from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
 from nest_mjx.vessel.hull import HullParams, hull_mesh, hydrostatic_properties  # noqa: E402
 from waves import WaveGrid, make_sea_states  # noqa: E402
 from waves.field import directional_variance  # noqa: E402

@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from eval import policy_stabiliser, simulator  # noqa: E402
 from nest_mjx.evaluation import report, trials  # noqa: E402
+from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
 from nest_mjx.visualisation.picture import render_instant  # noqa: E402
 from nest_mjx.visualisation.sea_mesh import SeaPatch, sea_frames  # noqa: E402
 
@@ -57,7 +58,7 @@ def main() -> None:
                                 sim=sim, trajectory_of=0, **learned)
     trajectory, dt = results["trajectory"], sim.config.control_dt
     deck, nest = np.degrees(trajectory.frames.deck_tilt), np.degrees(trajectory.frames.nest_tilt)
-    warmup = round(report.WARMUP_S / dt)
+    warmup = round(WARMUP_S / dt)
     step = warmup + int(np.argmax(deck[warmup:]))
     instant = trajectory._replace(frames=jax.tree.map(lambda x: x[step : step + 1], trajectory.frames))
     # Looking nearly across the waves' travel, where the deck's tilt shows.
@@ -74,7 +75,7 @@ def main() -> None:
                   f"{args.controller}; t = {time_s[step]:.2f} s, deck tilt {deck[step]:.1f} deg, Nest {nest[step]:.2f} deg")
     bottom.plot(time_s, deck, lw=0.8, color="0.45", label=f"deck (scored mean {deck_mean:.2f} deg)")
     bottom.plot(time_s, nest, lw=0.8, color="tab:green", label=f"Nest (scored mean {nest_mean:.2f} deg)")
-    bottom.axvspan(0.0, report.WARMUP_S, color="0.9", label="warm-up from sensor power-on (not scored)")
+    bottom.axvspan(0.0, WARMUP_S, color="0.9", label="warm-up from sensor power-on (not scored)")
     bottom.axvline(time_s[step], color="tab:red", lw=0.8)
     bottom.set(xlabel="simulated time (s)", ylabel="tilt (deg)", xlim=(0.0, time_s[-1]), ylim=(0.0, None))
     bottom.legend(loc="upper right", fontsize=9)

@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from nest_mjx.evaluation.report import WARMUP_S  # numpy only: scored from where the evaluation scores
+from nest_mjx.sensors.settling import WARMUP_S  # numpy only: scored from where the evaluation scores
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results" / "tune-baselines"

@@ -14,7 +14,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import cold_start  # noqa: E402
 
-from nest_mjx.evaluation.report import WARMUP_S  # noqa: E402
+from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
 from nest_mjx.sensors.attitude_filter import AttitudeParams  # noqa: E402
 
 

@@ -12,7 +12,7 @@ from brax.envs.base import State, Wrapper
 
 from nest_mjx.envs.autoreset import StaggeredEpisodes
 from nest_mjx.envs.stabiliser import NestStabiliserEnv, make_training_env
-from nest_mjx.evaluation.report import WARMUP_S
+from nest_mjx.sensors.settling import WARMUP_S
 
 EPISODE = 6
 BATCH = 3

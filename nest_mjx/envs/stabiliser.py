@@ -42,7 +42,7 @@ from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 from nest_mjx.sim.simulator import Command, SimConfig, Simulator
 from nest_mjx.control.stabilisers import observe_one
 from nest_mjx.envs.autoreset import FreshSeaAutoReset, StaggeredEpisodes
-from nest_mjx.evaluation.report import WARMUP_S
+from nest_mjx.sensors.settling import WARMUP_S
 from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 

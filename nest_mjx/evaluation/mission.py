@@ -56,7 +56,7 @@ from brax.envs.base import State
 from nest_mjx.control.landers import scripted_lander, sensor_lander, sensor_lander_init
 from nest_mjx.control.stabilisers import Stabiliser, observe
 from nest_mjx.envs.landing import PARKED, NestLandingEnv
-from nest_mjx.evaluation.report import WARMUP_S
+from nest_mjx.sensors.settling import WARMUP_S
 from nest_mjx.evaluation.trials import CPU_CHUNK, SENSOR_STREAM, sea_states
 from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.sensors.suite import SENSOR_SUITES, SensorSuite

@@ -43,10 +43,6 @@ _COLUMNS: dict[str, tuple[str, str, int]] = {
     "time_s": ("time_s", "Time (s)", 2),
 }
 DIRECTION_RANGE_DEG: tuple[float, float] = (0.0, 360.0)  # random trials: the full circle
-#: Unscored time from sensor power-on before a trial is scored. bench/cold_start.py (CPU, 48
-#: tuning seas): the PID-stabilised Nest is within 10 % of its steady tilt from 20 s after
-#: power-on, the feedforward one (which leans on the vessel filter) from 40 s; the larger.
-WARMUP_S = 40.0
 #: Quadrant -> (from, to) deg, half open [from, to), modulo 360; "following" wraps through 0.
 QUADRANTS: dict[str, tuple[float, float]] = {
     "following": (315.0, 45.0),

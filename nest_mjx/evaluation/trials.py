@@ -24,7 +24,7 @@ import numpy as np
 
 from nest_mjx.sim.simulator import Simulator
 from nest_mjx.control.stabilisers import Stabiliser, baseline, observe
-from nest_mjx.evaluation.report import WARMUP_S
+from nest_mjx.sensors.settling import WARMUP_S
 from nest_mjx.evaluation.trajectory import Trajectory, trial_frame
 from waves import SeaState
 from waves.sea_state import FETCH_M
