@@ -17,8 +17,8 @@ the sea the tile resolves) stands above the deck's freeboard (keel-to-deck depth
 draft), waves reach a deck whose immersion the hull model does not take (its mesh is a closed
 hull, its buoyancy the submerged part of it only).
 
-The issue's run is one simulated hour per condition and controller (`--seconds 3600`, a GPU
-job); README's table says which length it shows and where it ran.
+The issue's run is one simulated hour per condition and controller (`--seconds 3600`: 2 h 35 min on the 2-core
+CPU box, niced beside other jobs); README's table says which length it shows and where it ran.
 """
 
 from __future__ import annotations
