@@ -181,7 +181,7 @@ def test_the_sensor_lander_finds_the_hot_marker_or_else_the_vessel():
     nav = jnp.zeros(13).at[6].set(1.0)  # at rest, level, yaw 0: the heading frame is the world's
     obs = {"thermal": thermal, "lidar": jnp.asarray(flat), "mask": jnp.ones(3), "nav": nav}
     action, memory = sensor_lander(obs, sensor_lander_init(), 0.1, render)
-    assert int(action) == ACTION_IDS["forward"] and bool(memory.seen)
+    assert int(action) == ACTION_IDS["forward"] and float(memory.unseen_s) == 0.0  # measured
     no_thermal = {**obs, "mask": jnp.array([1.0, 0.0, 1.0])}
     action, _ = sensor_lander(no_thermal, memory, 0.1, render)
     assert int(action) == ACTION_IDS["forward"]  # on the dead-reckoned offset for DEAD_RECKON_S
@@ -204,14 +204,14 @@ def test_the_sensor_lander_dead_reckons_below_the_full_view():
     assert 0.3 < full_view_height(render) < 0.6  # task v1's 0.44 m
     low = np.repeat(0.15 / np.cos(render.lidar.off_nadir())[:, None], 64, axis=1).astype(np.float32)  # feet 5 cm up
     memory = sensor_lander_init()._replace(offset=jnp.array([0.05, 0.0]), pad_vel=jnp.array([0.1, 0.0]),
-                                           seen=jnp.ones((), bool), unseen_s=jnp.zeros(()))
+                                           unseen_s=jnp.zeros(()))
     yaw = np.pi / 2  # nose to world +y: the heading frame's x is the world's y
     nav = jnp.zeros(13).at[3:5].set(jnp.array([-0.2, 0.5])).at[6].set(np.cos(yaw / 2)).at[9].set(np.sin(yaw / 2))
     obs = {"thermal": jnp.zeros((32, 32)), "lidar": jnp.asarray(low), "mask": jnp.ones(3), "nav": nav}
     action, after = sensor_lander(obs, memory, 0.1, render)
     # relative velocity (world) (-0.3, 0.5) -> heading frame (0.5, 0.3): 0.1 s of it closes the offset to (0, -0.03)
     np.testing.assert_allclose(np.asarray(after.offset), [0.0, -0.03], atol=1e-6)
-    assert int(action) == ACTION_IDS["descend"] and not bool(after.seen)
+    assert int(action) == ACTION_IDS["descend"]
     np.testing.assert_allclose(float(after.unseen_s), 0.1)
     np.testing.assert_allclose(np.asarray(after.pad_vel), [0.1, 0.0])  # nothing measured: the pad's estimate is kept
     stale = memory._replace(unseen_s=jnp.asarray(2.0 * DEAD_RECKON_S))

@@ -136,14 +136,12 @@ class SensorLanderMemory(NamedTuple):
     height: jax.Array  # () m, feet above what the LiDAR sees below
     pad_vel: jax.Array  # (2,) m/s world: the pad's horizontal velocity, filtered from the marker's motion
     uav_vel: jax.Array  # (2,) m/s world: the UAV's own velocity (navigation estimate) at the last decision
-    seen: jax.Array  # () bool, the marker was measured at the last decision
-    unseen_s: jax.Array  # () s since the marker was last measured (inf: never)
+    unseen_s: jax.Array  # () s since the marker was last measured (0: at the last decision; inf: never)
 
 
 def sensor_lander_init() -> SensorLanderMemory:
     """Nothing seen yet."""
-    return SensorLanderMemory(jnp.zeros(2), jnp.zeros(()), jnp.zeros(2), jnp.zeros(2), jnp.zeros((), bool),
-                              jnp.full((), jnp.inf))
+    return SensorLanderMemory(jnp.zeros(2), jnp.zeros(()), jnp.zeros(2), jnp.zeros(2), jnp.full((), jnp.inf))
 
 
 def marker_offset(thermal: jax.Array, height: jax.Array, fov_deg: float,
@@ -230,7 +228,7 @@ def sensor_lander(
     uav_vel = obs["nav"][3:5]
     closing = (memory.offset - offset) / dt  # the offset shrinks at the relative velocity (heading frame)
     pad_measured = 0.5 * (memory.uav_vel + uav_vel) - to_heading.T @ closing  # over the interval just flown
-    pad_vel = jnp.where(measured & memory.seen, memory.pad_vel + VELOCITY_SMOOTHING * (pad_measured - memory.pad_vel),
+    pad_vel = jnp.where(measured & (memory.unseen_s == 0.0), memory.pad_vel + VELOCITY_SMOOTHING * (pad_measured - memory.pad_vel),
                         memory.pad_vel)
     rel_vel = to_heading @ (uav_vel - pad_vel)
     unseen_s = jnp.where(measured, 0.0, memory.unseen_s + dt)
@@ -240,8 +238,7 @@ def sensor_lander(
     toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(())), ACTION_IDS["hold"])
     look_again = jnp.where(height < FLARE_HEIGHT, ACTION_IDS["ascend"], toward_vessel)
     action = jnp.where(measured | reckoned, guidance(offset, rel_vel, height, jnp.zeros(())), look_again)
-    memory = SensorLanderMemory(jnp.where(measured | reckoned, offset, memory.offset), height, pad_vel, uav_vel,
-                                measured, unseen_s)
+    memory = SensorLanderMemory(jnp.where(measured | reckoned, offset, memory.offset), height, pad_vel, uav_vel, unseen_s)
     return action.astype(jnp.int32), memory
 
 
