@@ -11,6 +11,7 @@ Each quoted number is parsed out of the text and compared at the precision it is
 
 from __future__ import annotations
 
+import gzip
 import json
 import re
 import sys
@@ -24,6 +25,9 @@ sys.path.insert(0, str(ROOT / "bench"))
 import calibrate_deck  # noqa: E402
 import hull_reference  # noqa: E402
 import sea_facts  # noqa: E402
+
+from nest_mjx.control.stabilisers import tuned_gains_record  # noqa: E402
+from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
 
 CALIBRATION = ROOT / "bench" / "results" / "calibration" / "deck.json"
 HULL_RECORD = ROOT / "bench" / "results" / "hull-reference" / "cpu.json"
@@ -281,3 +285,21 @@ def test_the_extreme_seas_table_is_its_record(load_script) -> None:
 def test_the_parser_refuses_a_drifted_number() -> None:
     assert _agrees("0.95", 0.9452) and _agrees("69.7", 69.68) and _agrees("-15", -15.4)
     assert not _agrees("98.0", 69.68) and not _agrees("2.19", 2.42) and not _agrees("0.95", 0.9562)
+
+
+TRIALS1000_RECORDS = ROOT / "bench" / "results" / "h200-trials1000-tuned"
+
+
+@pytest.mark.parametrize("controller", ["pid_ff", "pid", "feedforward"])
+def test_the_tuned_baselines_1000_trial_table_is_its_record(controller: str) -> None:
+    """BENCHMARKS.md's 1000-trial row of a tuned baseline (Nest tilt, its CI and efficacy per sea state, then the time
+    below 1 deg) is the summary of the gzipped `eval.py --json` record beside it, run at the gains shipped now."""
+    record = json.loads(gzip.decompress((TRIALS1000_RECORDS / f"trials1000_{controller}.json.gz").read_bytes()))
+    seas = record["summary"]["sea_states"]
+    cells = r" \| ".join([rf"{NUMBER} \+- {NUMBER}, {NUMBER} %"] * 3)
+    pattern = rf"\| {controller} \| {cells} \| {NUMBER} / {NUMBER} / {NUMBER} % \|"
+    values = [x for s in PRESETS for x in (seas[s]["mean_nest_tilt_deg"]["mean"], seas[s]["mean_nest_tilt_deg"]["ci95_half_width"],
+                                           seas[s]["efficacy_pct"]["mean"])]
+    _check("BENCHMARKS.md", pattern, values + [seas[s]["below_1deg_pct"]["mean"] for s in PRESETS])
+    assert record["run"]["trials"] == 1000 and record["run"]["warmup_s"] == WARMUP_S
+    assert record["run"]["commit"].startswith(tuned_gains_record()["commit"])  # run on the gains the tune wrote
