@@ -30,7 +30,8 @@ six of the 24 tuning seas (two opposite directions per sea state), with the same
 and score. It exits 1 unless the defaults win every controller's reduced grid, where a
 neighbour ahead by less than twice the paired standard error over those six seas counts as
 a tie (`--strict`: any loss fails); and when full.json is there, it prints how far its
-per-sea Nest tilts are from the full run's for the same points.
+per-sea Nest tilts are from the full run's for the same points, and a point the full run
+disqualified (chatter or non-finite on any of the 24 seas) stays disqualified.
 """
 
 from __future__ import annotations
@@ -347,23 +348,33 @@ def run_full(controllers: list[str], chunk: int, write: bool, command: str, out:
     return 0
 
 
-def _compare_with_full(controller: str, points: list[tuple[float, ...]], result: dict[str, np.ndarray]) -> None:
-    """Print how far this run's per-sea tilts are from the committed full grid's for the same points and seas."""
+def _full_record(controller: str) -> dict[str, Any] | None:
+    """The committed full grid's record of `controller` (bench/results/tune-baselines/full.json), if there."""
     path = RESULTS / "full.json"
     if not path.exists():
-        return
-    full = json.loads(path.read_text(encoding="utf-8"))["controllers"].get(controller)
+        return None
+    return json.loads(path.read_text(encoding="utf-8"))["controllers"].get(controller)
+
+
+def _compare_with_full(full: dict[str, Any] | None, points: list[tuple[float, ...]], result: dict[str, np.ndarray]) -> np.ndarray:
+    """Print how far this run's per-sea tilts are from the full grid's for the same points and seas; return, per
+    point, whether the full grid disqualified it (chatter or non-finite on any of its seas, most of which the CPU
+    check does not run)."""
+    disqualified = np.zeros(len(points), bool)
     if full is None:
-        return
+        return disqualified
     index = {tuple(p): i for i, p in enumerate(full["points"])}
     shared = [(i, index[p]) for i, p in enumerate(points) if p in index]
     if not shared:
-        print(f"  (no point in common with {path.relative_to(ROOT)})")
-        return
+        print("  (no point in common with the full grid's record)")
+        return disqualified
     mine = np.array([result["nest_per_sea"][i] for i, _ in shared])
     theirs = np.array([[full["nest_tilt_per_sea_deg"][j][s] for s in CPU_SEAS] for _, j in shared])
-    print(f"  against {path.relative_to(ROOT)} ({len(shared)} points x {len(CPU_SEAS)} seas): "
+    print(f"  against {(RESULTS / 'full.json').relative_to(ROOT)} ({len(shared)} points x {len(CPU_SEAS)} seas): "
           f"Nest tilt differs by at most {np.abs(mine - theirs).max():.4f} deg")
+    for i, j in shared:
+        disqualified[i] = not math.isfinite(full["score"][j])
+    return disqualified
 
 
 def verdict(
@@ -396,7 +407,9 @@ def run_cpu(controllers: list[str], chunk: int, strict: bool) -> int:
     """The reduced grid around the shipped defaults on CPU_SEAS: 0 if the defaults win (or only tie) everywhere.
 
     A neighbour that beats the defaults by less than twice its paired standard error over these
-    seas is a tie at this sample size (printed as such); `strict` counts any loss.
+    seas is a tie at this sample size (printed as such); `strict` counts any loss. A neighbour the
+    committed full grid disqualified stays disqualified: its chatter or non-finite state may be on
+    a sea the check does not run.
     """
     from nest_mjx.control.stabilisers import GAINS_TYPES, tuned_gains_record
 
@@ -418,12 +431,18 @@ def run_cpu(controllers: list[str], chunk: int, strict: bool) -> int:
             gains = ", ".join(f"{k}={v:g}" for k, v in zip(names, points[i]))
             nest = " / ".join(f"{v:.3f}" for v in result["nest"][i])
             print(f"  {'default ' if i == 0 else '        '}score {result['score'][i]:.4f}  {gains}  Nest (deg) {nest}")
-        _compare_with_full(controller, points, result)
-        if not np.isfinite(result["score"][0]):
-            print("  the defaults went non-finite")
+        full = _full_record(controller)
+        out_of_full = _compare_with_full(full, points, result)
+        for i in np.flatnonzero(out_of_full & np.isfinite(result["score"])):
+            gains = ", ".join(f"{k}={v:g}" for k, v in zip(names, points[i]) if v != points[0][names.index(k)])
+            worst = full["command_change_rms_worst"][[tuple(p) for p in full["points"]].index(points[i])]
+            print(f"  {gains}: disqualified by the full grid (worst command change {worst:.3f} over its "
+                  f"{len(SEAS)} seas, CHATTER_MAX {CHATTER_MAX:g}, or non-finite), not on these {len(CPU_SEAS)}")
+        if not np.isfinite(result["score"][0]) or out_of_full[0]:
+            print("  the defaults are disqualified (non-finite or chattering)")
             failed.append(controller)
             continue
-        beaten = verdict(result["nest_per_sea"], result["deck_per_sea"], sea_winds, np.isfinite(result["score"]))
+        beaten = verdict(result["nest_per_sea"], result["deck_per_sea"], sea_winds, np.isfinite(result["score"]) & ~out_of_full)
         for i, gain, se in beaten:
             gains = ", ".join(f"{k}={v:g}" for k, v in zip(names, points[i]) if v != points[0][names.index(k)])
             kind = "a tie within the seas' noise" if gain < 2.0 * se else "significant"

@@ -303,3 +303,13 @@ def test_the_tuned_baselines_1000_trial_table_is_its_record(controller: str) -> 
     _check("BENCHMARKS.md", pattern, values + [seas[s]["below_1deg_pct"]["mean"] for s in PRESETS])
     assert record["run"]["trials"] == 1000 and record["run"]["warmup_s"] == WARMUP_S
     assert record["run"]["commit"].startswith(tuned_gains_record()["commit"])  # run on the gains the tune wrote
+
+
+def test_the_learned_landers_row_is_its_record() -> None:
+    """BENCHMARKS.md's row of the first GPU-trained lander on the paper's trials is its `eval.py --json` record."""
+    seas = json.loads((ROOT / "bench/results/h200-lander-8min/paper_sac.json").read_text())["summary"]["sea_states"]
+    triple = r" / ".join([NUMBER] * 3)
+    pattern = rf"\| learned, H200 8.5 min \(not shipped\) \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
+    values = [seas[s]["success"]["landed"] for s in PRESETS]
+    values += [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
+    _check("BENCHMARKS.md", pattern, values)

@@ -135,3 +135,14 @@ def test_cpu_verdict_tells_a_real_loss_from_a_tie(tuner) -> None:
     assert gain1 > 2 * se1 and gain2 < 2 * se2
     assert tuner.verdict(nest[[1, 0, 2]], deck, winds) == []  # the best point first: nothing beats it
     assert [i for i, _, _ in tuner.verdict(nest, deck, winds, np.array([True, False, True]))] == [2]  # disqualified
+
+
+def test_cpu_check_keeps_the_full_grids_disqualifications(tuner, capsys) -> None:
+    points = [(64.0, 16.0, 6.4), (90.0, 16.0, 6.4), (45.0, 16.0, 6.4)]
+    per_sea = [[0.2] * len(tuner.SEAS) for _ in points]
+    full = {"points": [list(p) for p in points[::-1]], "score": [0.18, float("inf"), 0.17],  # grid order differs
+            "nest_tilt_per_sea_deg": per_sea}
+    result = {"nest_per_sea": np.full((3, len(tuner.CPU_SEAS)), 0.2)}
+    assert tuner._compare_with_full(full, points, result).tolist() == [False, True, False]
+    assert "differs by at most 0.0000 deg" in capsys.readouterr().out
+    assert tuner._compare_with_full(None, points, result).tolist() == [False] * 3
