@@ -287,22 +287,37 @@ def test_the_parser_refuses_a_drifted_number() -> None:
     assert not _agrees("98.0", 69.68) and not _agrees("2.19", 2.42) and not _agrees("0.95", 0.9562)
 
 
-TRIALS1000_RECORDS = ROOT / "bench" / "results" / "h200-trials1000-tuned"
+#: BENCHMARKS.md's Stabiliser II table of the tuned baselines: (trials, controller label) -> the eval.py --json record.
+STABILISER_ROWS = {
+    **{("1000 per sea state", c): f"h200-trials1000-tuned/trials1000_{c}.json.gz" for c in ("pid_ff", "pid", "feedforward")},
+    ("1000 per sea state", "sac, 2-minute power-on retrain (not shipped)"): "h200-stabiliser-poweron-2min/trials1000_sac.json.gz",
+    **{("the paper's 15", c): f"cpu-paper-trials-tuned/{c}.json" for c in ("pid_ff", "pid", "feedforward")},
+    ("the paper's 15", "sac, shipped `weights/stabiliser.npz`"): "cpu-paper-trials-tuned/sac.json",
+}
 
 
-@pytest.mark.parametrize("controller", ["pid_ff", "pid", "feedforward"])
-def test_the_tuned_baselines_1000_trial_table_is_its_record(controller: str) -> None:
-    """BENCHMARKS.md's 1000-trial row of a tuned baseline (Nest tilt, its CI and efficacy per sea state, then the time
-    below 1 deg) is the summary of the gzipped `eval.py --json` record beside it, run at the gains shipped now."""
-    record = json.loads(gzip.decompress((TRIALS1000_RECORDS / f"trials1000_{controller}.json.gz").read_bytes()))
+@pytest.mark.parametrize("trials, label", sorted(STABILISER_ROWS))
+def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> None:
+    """A row of BENCHMARKS.md's table at the tuned gains (Nest tilt, its CI and efficacy per sea state, then the time
+    below 1 deg) is the summary of the `eval.py --json` record (gzipped for the 1000 trials), run on the gains the
+    tune wrote."""
+    path = ROOT / "bench" / "results" / STABILISER_ROWS[trials, label]
+    data = path.read_bytes()
+    record = json.loads(gzip.decompress(data) if path.suffix == ".gz" else data)
     seas = record["summary"]["sea_states"]
     cells = r" \| ".join([rf"{NUMBER} \+- {NUMBER}, {NUMBER} %"] * 3)
-    pattern = rf"\| {controller} \| {cells} \| {NUMBER} / {NUMBER} / {NUMBER} % \|"
+    pattern = rf"\| {re.escape(trials)} \| {re.escape(label)} \| {cells} \| {NUMBER} / {NUMBER} / {NUMBER} % \|"
     values = [x for s in PRESETS for x in (seas[s]["mean_nest_tilt_deg"]["mean"], seas[s]["mean_nest_tilt_deg"]["ci95_half_width"],
                                            seas[s]["efficacy_pct"]["mean"])]
     _check("BENCHMARKS.md", pattern, values + [seas[s]["below_1deg_pct"]["mean"] for s in PRESETS])
-    assert record["run"]["trials"] == 1000 and record["run"]["warmup_s"] == WARMUP_S
-    assert record["run"]["commit"].startswith(tuned_gains_record()["commit"])  # run on the gains the tune wrote
+    assert record["run"]["trials"] == (1000 if trials.startswith("1000") else "paper") and record["run"]["warmup_s"] == WARMUP_S
+    tuned_at = tuned_gains_record()["commit"]
+    if not record["run"]["commit"].startswith(tuned_at):  # a later CPU record: made on a descendant of the tune
+        import subprocess
+
+        ancestor = subprocess.run(["git", "merge-base", "--is-ancestor", tuned_at, record["run"]["commit"]], cwd=ROOT,
+                                  capture_output=True, timeout=10, check=False)
+        assert ancestor.returncode == 0, (record["run"]["commit"], tuned_at, ancestor.stderr)
 
 
 def test_the_learned_landers_row_is_its_record() -> None:
