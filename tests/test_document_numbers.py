@@ -328,3 +328,18 @@ def test_the_learned_landers_row_is_its_record() -> None:
     values = [seas[s]["success"]["landed"] for s in PRESETS]
     values += [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
     _check("BENCHMARKS.md", pattern, values)
+
+
+def test_readme_quotes_the_tuned_baselines_records() -> None:
+    """README's status paragraph: pid_ff's 1000-trial Nest tilts and rough efficacy, and the paper-trial tie."""
+    def seas(relative: str) -> dict:
+        data = (ROOT / "bench" / "results" / relative).read_bytes()
+        return json.loads(gzip.decompress(data) if relative.endswith(".gz") else data)["summary"]["sea_states"]
+
+    triple = r" / ".join([NUMBER] * 3)
+    best = seas(STABILISER_ROWS["1000 per sea state", "pid_ff"])
+    _check("README.md", rf"pid_ff, holds the Nest at {triple} deg in calm / moderate / rough seas \(rough-sea efficacy {NUMBER} %\)",
+           [best[s]["mean_nest_tilt_deg"]["mean"] for s in PRESETS] + [best["rough"]["efficacy_pct"]["mean"]])
+    sac, pid_ff = seas("cpu-paper-trials-tuned/sac.json"), seas("cpu-paper-trials-tuned/pid_ff.json")
+    _check("README.md", rf"tie \({triple} against {triple} deg, on the CPU\)",
+           [sac[s]["mean_nest_tilt_deg"]["mean"] for s in PRESETS] + [pid_ff[s]["mean_nest_tilt_deg"]["mean"] for s in PRESETS])
