@@ -1,13 +1,14 @@
-"""Stabilisers: every active one beats the locked platform in every sea state, and the shipped SAC policy and pid_ff
-beat the tuned pid in rough seas; pid_ff halves the locked Nest's tilt on two rough tuning seas.
+"""Stabilisers: every active one beats the locked platform in every sea state and cuts its rough-sea Nest tilt to under
+a quarter; pid_ff halves the locked Nest's tilt on two rough tuning seas.
 
 One compiled rollout runs all five controllers side by side (a per-env switch, `_switch`), and the tuning seas
-under locked and pid_ff in the same batch, so the module costs one compilation. Against the tuned baselines (BENCHMARKS.md): rough Nest tilt pid 0.68, pid_ff 0.36, SAC 0.36 deg on
-the paper's trials (CPU, power-on sensors, 40 s warm-up), SAC 0.38 against pid 0.67 over 1000 trials (H100). On
-this module's short trials (12 s from power-on unscored, 8 s scored) the rough-sea ratio to pid measured 0.6
-(CPU); the test asks for < 0.8 x pid, a margin noise does not cross and that a broken feedforward sign, a policy
-that ignores its input or a pid_ff reduced to pid would. (Shorter warm-ups leave the filters cold: at 5 s + 10 s
-the ratios measured 0.73-0.75, too close to any bar.)
+under locked and pid_ff in the same batch, so the module costs one compilation. Since the full tuning grid the
+baselines and the shipped SAC policy are close (rough Nest tilt over 1000 trials: pid_ff 0.30, pid 0.31, feedforward
+0.37 deg, H200; BENCHMARKS.md, "Stabiliser II"), so no ranking among them is asked here. On this module's short
+trials (12 s from power-on unscored, 8 s scored) the rough-sea Nest tilt measured 0.48 (pid), 0.49 (pid_ff), 0.52
+(sac) and 0.58 deg (feedforward) against 3.32 deg locked (CPU, commit 481681f): 0.14-0.17 x locked, where the test
+asks for < 0.25 x, a margin noise does not cross and that a broken feedforward sign or a policy that ignores its
+input would (either leaves the Nest near the deck's tilt or worse).
 """
 
 from __future__ import annotations
@@ -93,11 +94,11 @@ def test_active_stabilisers_reduce_nest_tilt(results, controller: str, wind: flo
     assert active < 0.9 * locked
 
 
-@pytest.mark.parametrize("controller", ["sac", "pid_ff"])
-def test_beats_the_tuned_pid_in_rough_seas(results, controller: str) -> None:
+@pytest.mark.parametrize("controller", ["pid", "feedforward", "pid_ff", "sac"])
+def test_active_stabilisers_cut_the_rough_tilt_to_a_quarter(results, controller: str) -> None:
     rough = WINDS == 6.0
-    pid = results["pid"]["mean_nest_tilt_deg"][rough].mean()
-    assert results[controller]["mean_nest_tilt_deg"][rough].mean() < 0.8 * pid, {
+    locked = results["locked"]["mean_nest_tilt_deg"][rough].mean()
+    assert results[controller]["mean_nest_tilt_deg"][rough].mean() < 0.25 * locked, {
         c: results[c]["mean_nest_tilt_deg"][rough] for c in CONTROLLERS}
 
 
