@@ -40,7 +40,8 @@ from typing import IO, Any, NamedTuple
 from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
-from nest_mjx.cli import SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_float, positive_int, seed
+from nest_mjx.cli import (SENSOR_SUITE_NAMES, OneLineParser, finite_float, nonnegative_float, positive_float,
+                          positive_int, seed)
 
 
 # --- what each agent's run needs: its default size, its trainer, its logged row and its export -----------------
@@ -56,10 +57,10 @@ SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per ep
 # run, two seeds each: 0.95: 78/76 %, 0.9: 82/81 %, 0.8: 85/84 %, 0.7: 88/86 %, 0.5: 89/88 %,
 # 0.3: 88/86.5 % (BENCHMARKS.md).
 GAMMA = 0.5
-# 60 s episodes at the 50 Hz control rate: every episode starts from sensor power-on, and
-# the stabilised Nest needs 20-40 s to settle after it (bench/cold_start.py), so most of what the agent sees is
-# the aligned plant it will run on, with the cold start still in every episode.
-EPISODE_STEPS = 3000
+# 120 s episodes at the 50 Hz control rate: each starts from sensor power-on, and the agent learns only from the
+# 80 s after the trials' warm-up (nest_stabiliser's info["cold_start"]), so a longer episode wastes less of its
+# simulation on the filters' alignment.
+EPISODE_STEPS = 6000
 LANDER_SUITE = "degraded"  # the lander trains with every degradation drawn per episode (dropouts 10 % per modality)
 IMITATION_SHARE = 0.6  # of the run's transitions over which the teacher's weight falls to its floor (agents.ppo)
 # The floor: 0.1 for a GPU-sized batch; 1 (no decay) below 256 envs, where the returns of so few envs are too noisy
@@ -85,12 +86,13 @@ class Recipe(NamedTuple):
 def default_size(agent: str, gpu: bool) -> tuple[int, Callable[[int], int]]:
     """(default envs, envs -> default transitions) of an agent on a GPU or a CPU."""
     if agent == "stabiliser":
-        return (1024, lambda envs: envs * 25_000) if gpu else (32, lambda envs: 40_000)
+        return (1024, lambda envs: envs * 25_000) if gpu else (32, lambda envs: 96_000)  # CPU: 3000 steps an env, 20 s past the 40 s warm-up
     return (2048, lambda envs: envs * 2_400) if gpu else (16, lambda envs: 20_480)
 
 
 def stabiliser_recipe(settings: dict) -> Recipe:
-    """The SAC deck stabiliser on `nest_stabiliser` (settings: sea, envs, steps, seed, episode_steps, sensors)."""
+    """The SAC deck stabiliser on `nest_stabiliser` (settings: sea, envs, steps, seed, episode_steps, sensors,
+    learn_after)."""
     from agents.export import actor_policy
     from agents.sac import SACConfig
     from agents.sac_train import SACTrainConfig, make_train
@@ -113,7 +115,8 @@ def stabiliser_recipe(settings: dict) -> Recipe:
         seed=settings["seed"],
         sac=SACConfig(batch_size=batch, init_alpha=0.1, gamma=GAMMA),
     )
-    env = make_training_env(settings["sea"], settings["episode_steps"], SimConfig(sensors=SENSOR_SUITES[settings["sensors"]]))
+    env = make_training_env(settings["sea"], settings["episode_steps"], SimConfig(sensors=SENSOR_SUITES[settings["sensors"]]),
+                            learn_after_s=settings["learn_after"])
     init_fn, epoch_fn = make_train(env, config)
 
     def row(m: dict, elapsed: float) -> dict:
@@ -190,7 +193,7 @@ RECIPES = {"stabiliser": stabiliser_recipe, "lander": lander_recipe}
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CHECKPOINT_SECONDS = 120.0  # default wall time between checkpoints (the replay buffer makes them large)
-RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "stabiliser")  # a run keeps them; --resume may only repeat them
+RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "stabiliser")  # a run keeps them; --resume may only repeat them
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SHIPPED_STABILISER = os.path.join(ROOT, "weights", "stabiliser.npz")
 AGENT_CHOICES = (*AGENTS, "all")
@@ -213,6 +216,9 @@ def _parser() -> OneLineParser:
                         help="stop after the epoch that passes M minutes of wall time, checkpointed and exported")
     parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES,
                         help="the simulator's sensor suite (default as-built; --resume keeps the run's own)")
+    parser.add_argument("--learn-after", type=nonnegative_float, metavar="S",
+                        help="the stabiliser learns only from steps S s or more after its sensors' power-on (default "
+                        "40, the trials' warm-up; --resume keeps the run's own)")
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
     parser.add_argument("--quiet", action="store_true",
@@ -240,6 +246,7 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
     recorded.setdefault("agent", "stabiliser")  # a run from before --agent: the stabiliser's
     if recorded["agent"] == "stabiliser":
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
+        recorded.setdefault("learn_after", 0.0)  # a run from before --learn-after learned from every step
     for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
         given = getattr(args, flag)
         if given is not None and given != recorded.get(flag):
@@ -264,7 +271,10 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
     _check_new_folder(folder, parser)
     common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0}
     if agent == "stabiliser":
-        return common | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built",
+        from nest_mjx.sensors.settling import WARMUP_S
+
+        learn_after = WARMUP_S if args.learn_after is None else args.learn_after
+        return common | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built", "learn_after": learn_after,
                          "device": jax.devices()[0].device_kind}
     return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
 
@@ -288,6 +298,8 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
         parser.error(f"--stabiliser {args.stabiliser!r} is for --agent lander (all trains its own stabiliser)")
     if args.sensors and args.agent == "lander":
         parser.error(f"--sensors {args.sensors} is the stabiliser's sensor suite; the lander trains with as-built sensors")
+    if args.learn_after is not None and args.agent == "lander":
+        parser.error(f"--learn-after {args.learn_after:g} is the stabiliser's; the lander learns from every decision")
     if args.resume and os.path.isfile(os.path.join(args.resume, "config.json")):  # a single agent's run
         settings, folder = _settings(args, parser)
         if args.agent not in (None, settings["agent"]):

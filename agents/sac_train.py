@@ -16,12 +16,17 @@ Env contract (any `brax.envs.base.Env`, already batched over B = num_envs:
   - optional `info["nonfinite"]` (B,) bool: the physics went non-finite (the env
     resets it). Such a transition, and any transition holding a NaN/inf, is left
     out of the buffer, the normaliser, the episode statistics, and counted;
-  - `metrics` is a dict of (B,) per-env values, averaged over valid transitions.
+  - `metrics` is a dict of (B,) per-env values, averaged over valid transitions;
+  - optional `info["cold_start"]` (B,) bool: the state's observation is not one to learn
+    from (the stabiliser's sensors still aligning after power-on). A transition from such
+    a state is stepped and logged but left out of the buffer and the normaliser, so the
+    agent learns from the regime it is scored on; during the random warm-up such a step
+    takes the zero action, and after it the policy's own, as in the evaluation.
 
 The update-to-data ratio is updates_per_step / steps_per_update: each "cycle" is
 steps_per_update batched env steps followed by updates_per_step SAC updates (both
 integers, so 1/4 or 2/1 are exact). Learning starts once warmup_steps transitions
-(random uniform actions until then) are collected and the buffer holds a batch.
+(random uniform actions until then) are stored and the buffer holds a batch.
 Counters are int32 (env_steps counts transitions: num_envs per batched step),
 good to 2^31 transitions.
 """
@@ -170,14 +175,19 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
     def env_step(ls: LoopState, _: None) -> tuple[LoopState, Metrics]:
         key, k_explore, k_random = jax.random.split(ls.key, 3)
         obs = ls.env_state.obs
+        cold = ls.env_state.info.get("cold_start", jnp.zeros((num_envs,), bool))  # of the state obs came from
+        warming_up = ls.buffer.size < config.warmup_steps  # until warmup_steps transitions are stored
         action = jnp.where(
-            ls.env_steps < config.warmup_steps,
-            jax.random.uniform(k_random, (num_envs, action_dim), jnp.float32, -1.0, 1.0),
+            warming_up,
+            # Random exploration on the steps that are stored; a cold-start step holds still (zero rates) instead,
+            # so the Nest meets the first stored step near level rather than where 40 s of random rates drove it.
+            jnp.where(cold[:, None], 0.0, jax.random.uniform(k_random, (num_envs, action_dim), jnp.float32, -1.0, 1.0)),
             explore_action(ls.train_state, obs, k_explore, cfg),
         )
         next_state = env.step(ls.env_state, action)
         transition, valid = step_transitions(obs, action, next_state)
-        train_state = ls.train_state._replace(normalizer=normalizer.update(ls.train_state.normalizer, obs, valid))
+        stored = valid & ~cold
+        train_state = ls.train_state._replace(normalizer=normalizer.update(ls.train_state.normalizer, obs, stored))
 
         episode_return = ls.episode_return + jnp.where(valid, transition.reward, 0.0)
         episode_length = ls.episode_length + 1
@@ -194,7 +204,7 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
         } | {f"env/{k}": masked_sum(v, valid) for k, v in next_state.metrics.items()}
         ls = ls._replace(
             train_state=train_state,
-            buffer=insert(ls.buffer, transition, valid),
+            buffer=insert(ls.buffer, transition, stored),
             env_state=next_state,
             key=key,
             env_steps=ls.env_steps + num_envs,
@@ -220,7 +230,7 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
     def cycle(ls: LoopState, _: None) -> tuple[LoopState, tuple[Metrics, Metrics, Array]]:
         ls, step_stats = jax.lax.scan(env_step, ls, None, length=config.steps_per_update)
         key, k_learn = jax.random.split(ls.key)
-        ready = (ls.env_steps >= config.warmup_steps) & (ls.buffer.size >= cfg.batch_size)
+        ready = (ls.buffer.size >= config.warmup_steps) & (ls.buffer.size >= cfg.batch_size)
         train_state, update_stats = jax.lax.cond(ready, learn, skip, ls.train_state, ls.buffer, k_learn)
         ls = ls._replace(train_state=train_state, key=key, updates=ls.updates + ready * config.updates_per_step)
         return ls, (jax.tree.map(jnp.sum, step_stats), update_stats, ready)

@@ -42,6 +42,11 @@ def positive_float(text: str) -> float:
     return _converted(text, float, lambda v: math.isfinite(v) and v > 0.0, "a positive number")
 
 
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0."""
+    return _converted(text, float, lambda v: math.isfinite(v) and v >= 0.0, "a number >= 0")
+
+
 def finite_float(text: str) -> float:
     """Any finite number."""
     return _converted(text, float, math.isfinite, "a finite number")

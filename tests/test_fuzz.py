@@ -119,7 +119,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--agent": ["stabiliser", "lander", "all"], "--sea": ["calm", "rough", "mixed"], "--envs": [2, 192],
         "--steps": [600, 1], "--seed": [0, 7], "--out": [str(root / "new-run"), run], "--resume": [run],
         "--max-minutes": [0.5], "--sensors": ["as-built", "ideal"], "--checkpoint-every": [0, 30],
-        "--stabiliser": [str(ROOT / "weights" / "stabiliser.npz")], "--quiet": [None],
+        "--stabiliser": [str(ROOT / "weights" / "stabiliser.npz")], "--quiet": [None], "--learn-after": [0, 2.5],
     }
     bad = {
         "--agent": ["critic"], "--sea": ["stormy"], "--envs": [0, -3, "1e3", 193, "many"],
@@ -128,6 +128,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--resume": [str(root / "missing"), str(f["file"]), str(root)],
         "--max-minutes": [0, -1, "nan", "inf"], "--sensors": ["perfect"], "--checkpoint-every": [-1, "nan", "soon"],
         "--stabiliser": [str(f["torn"]), str(root / "none.npz")], "--frobnicate": ["1"],
+        "--learn-after": [-1, "nan", "inf", "soon"],
     }
     return good, bad
 
@@ -135,7 +136,8 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
 def _train_refusal(flags: dict[str, object], run: str) -> str | None:
     """Why these good values make a bad combination on a CPU, or None where they make a run."""
     agent, resume = flags.get("--agent"), flags.get("--resume")
-    recorded = {"--sea": "rough", "--envs": 2, "--steps": 600, "--seed": 0, "--sensors": "as-built"}
+    recorded = {"--sea": "rough", "--envs": 2, "--steps": 600, "--seed": 0, "--sensors": "as-built",
+                "--learn-after": 0}  # the fixture's run predates --learn-after: it learned from every step
     if resume and any(flags.get(k, v) != v for k, v in recorded.items()):
         return "a flag differs from the resumed run's"
     if resume and agent in ("lander", "all") or resume and "--stabiliser" in flags:
@@ -148,6 +150,8 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
         return "--stabiliser without --agent lander"
     if "--sensors" in flags and agent == "lander":
         return "--sensors with --agent lander (the lander's sim is as-built)"
+    if "--learn-after" in flags and agent == "lander":
+        return "--learn-after with --agent lander (the stabiliser's)"
     if not resume and flags.get("--steps", 600) < flags.get("--envs", 16 if agent == "lander" else 32):
         return "fewer steps than envs"
     return None

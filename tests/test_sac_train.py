@@ -21,12 +21,18 @@ class PointMass(Env):
 
     Reward -(pos^2 + 0.1 a^2). Episodes end at the time limit (truncation), optionally
     when |pos| > bound (termination), and in the first `poison_envs` envs at episode
-    step `poison_step`, whose position turns NaN (flagged in info["nonfinite"]).
+    step `poison_step`, whose position turns NaN (flagged in info["nonfinite"]). With `cold_steps`, a state
+    earlier than that episode step carries info["cold_start"] (the trainer must not learn from it).
     Finished envs restart from a fresh key; info["last_obs"] keeps the true final obs.
     """
 
-    def __init__(self, num_envs: int, bound: float = jnp.inf, poison_envs: int = 0, poison_step: int = 7):
+    def __init__(self, num_envs: int, bound: float = jnp.inf, poison_envs: int = 0, poison_step: int = 7,
+                 cold_steps: int = 0):
         self.num_envs, self.bound, self.poison_envs, self.poison_step = num_envs, bound, poison_envs, poison_step
+        self.cold_steps = cold_steps
+
+    def _cold(self, info: dict) -> dict:
+        return info | ({"cold_start": info["t"] < self.cold_steps} if self.cold_steps else {})
 
     observation_size = 3
     action_size = 1
@@ -42,7 +48,7 @@ class PointMass(Env):
         zeros = jnp.zeros(self.num_envs)
         info = {"rng": rng, "t": jnp.zeros(self.num_envs, jnp.int32), "truncation": zeros, "last_obs": obs,
                 "nonfinite": jnp.zeros(self.num_envs, bool)}  # fmt: skip
-        return State(pipeline_state=None, obs=obs, reward=zeros, done=zeros, metrics={"cost": zeros}, info=info)
+        return State(pipeline_state=None, obs=obs, reward=zeros, done=zeros, metrics={"cost": zeros}, info=self._cold(info))
 
     def step(self, state: State, action: jax.Array) -> State:
         a = jnp.clip(action[:, 0], -1.0, 1.0)
@@ -64,7 +70,7 @@ class PointMass(Env):
             reward=-cost,
             done=done.astype(jnp.float32),
             metrics={"cost": cost},
-            info=info,
+            info=self._cold(info),
         )
 
 
@@ -141,8 +147,10 @@ def test_buffer_holds_true_transitions_and_no_nonfinite_ones(edge_train):
     assert size == int(state.env_steps) - int(state.nonfinite_count)  # the buffer has not wrapped
     assert all(np.all(np.isfinite(x)) for x in jax.tree.leaves(data))  # no NaN anywhere, scratch row included
     assert all(np.all(np.isfinite(x)) for x in jax.tree.leaves(state.train_state))
-    # 100 cycles of 2 batched steps; learning starts with cycle 30, which completes the 60-step warm-up.
-    assert int(state.updates) == 100 - 30 + 1
+    # 100 cycles of 2 batched steps; learning starts with the cycle that stores the warm-up's 480th transition: after
+    # k batched steps 8 k were taken and 3 floor(k / 7) of them left out (the poisoned envs' step 7 of each episode).
+    first = next(c for c in range(1, 101) if 8 * 2 * c - 3 * (2 * c // 7) >= EDGE_CONFIG.warmup_steps)
+    assert first == 32 and int(state.updates) == 100 - first + 1
 
     obs, action, next_obs, terminated = (x[:size] for x in (data.obs, data.action, data.next_obs, data.terminated))
     pos, vel = dynamics(obs[:, 0], obs[:, 1], action[:, 0])
@@ -156,6 +164,27 @@ def test_buffer_holds_true_transitions_and_no_nonfinite_ones(edge_train):
     truncated = np.isclose(next_obs[:, 2], 1.0) & ~out_of_bounds
     assert out_of_bounds.any() and truncated.any()
     assert np.all(terminated[truncated] == 0.0)
+
+
+def test_cold_start_states_are_stepped_but_never_learned_from():
+    """A state flagged info["cold_start"] (the stabiliser's aligning sensors) gives no stored transition and no
+    normaliser sample; the random warm-up waits for warmup_steps stored transitions, not steps taken."""
+    config = dataclasses.replace(EDGE_CONFIG, steps_per_epoch=100, total_env_steps=8 * 100)
+    init_fn, epoch_fn = make_train(PointMass(config.num_envs, cold_steps=10), config)
+    start = np.asarray(init_fn().env_state.obs)  # epoch_fn donates its input: a second init for the start
+    state, metrics = epoch_fn(init_fn())
+    size = int(state.buffer.size)
+    obs = np.asarray(state.buffer.data.obs)[:size]
+    # 100 steps of 50-step episodes: steps 0-9 of each episode are cold, so 80 of every 100 transitions are kept.
+    assert int(state.env_steps) == 800 and size == 8 * 80
+    assert obs[:, 2].min() >= 10 / HORIZON - 1e-6  # no transition from a cold state
+    # During the random warm-up a cold step holds still (zero force): the first stored state is the start coasted.
+    np.testing.assert_allclose(obs[:8, 1], start[:, 1], atol=1e-6)
+    np.testing.assert_allclose(obs[:8, 0], start[:, 0] + 10 * DT * start[:, 1], atol=1e-5)
+    assert float(state.train_state.normalizer.count) == size  # the normaliser saw exactly what the buffer holds
+    assert metrics["env_steps"] == 800  # the cold steps still ran and count as steps
+    # 8 stored a step except in each episode's first 10: 320 by step 50, the warm-up's 480 at step 80 (cycle 40).
+    assert int(state.updates) == 50 - 40 + 1
 
 
 def test_healthy_envs_run_as_without_the_poisoned_ones_until_the_first_update():

@@ -86,6 +86,7 @@ def test_metrics_score_after_the_warmup_and_the_reward_tracks_the_tilt(env_reset
     np.testing.assert_allclose(np.asarray(state.info["power_on_s"]), power_on + 0.02, atol=1e-5)
     scored = np.asarray(state.metrics["scored"])
     assert scored.tolist() == [0.0, 1.0, 1.0]
+    assert np.asarray(state.info["cold_start"]).tolist() == [True, False, False]  # the trainer learns where it is scored
     tilt, reward = np.asarray(state.metrics["nest_tilt_deg"]), np.asarray(state.reward)
     assert tilt[0] == 0.0 and reward[0] < 0.0  # unscored, still rewarded
     assert np.all(tilt[1:] > 0.0)

@@ -41,7 +41,8 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     assert len(lines) == 1 and lines[0].startswith("train.py: ") and "Traceback" not in proc.stderr
 
 
-TOY_ARGS = ["--agent", "stabiliser", "--sea", "calm", "--envs", "2", "--steps", "600"]  # 3 epochs of 200; learning from 2
+TOY_ARGS = ["--agent", "stabiliser", "--sea", "calm", "--envs", "2", "--steps", "600",
+            "--learn-after", "2"]  # 3 epochs of 200; stored from the 100th step, learning from epoch 2
 
 
 @pytest.fixture(scope="module")

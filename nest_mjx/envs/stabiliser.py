@@ -24,7 +24,13 @@ so it pays for a low mean tilt (the paper's efficacy), for time below 1 deg, and
 little for smooth commands. The logged metrics (`State.metrics`) count only the steps the evaluation
 scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the tilts are zeroed outside
 it), so the training efficacy is the evaluation's measure and not diluted by the cold start every
-episode begins with (the reward still covers every step). A non-finite physics state sets `info["nonfinite"]` and
+episode begins with. The trainer learns from the same steps by default: until `learn_after_s`
+(`WARMUP_S` unless given) the state's `info["cold_start"]` is set and `agents.sac_train` keeps its
+transitions out of the buffer. In the
+filters' first seconds the readings are degrees and degrees per second off, and their gains settle
+over tens of seconds; a memoryless policy fed that mixture of filter ages learned badly (a 2-minute
+H200 run at 0.69 deg, where the policy trained on settled filters holds 0.26 deg; the CPU
+experiments in BENCHMARKS.md, "Stabiliser II"). A non-finite physics state sets `info["nonfinite"]` and
 ends the episode; `FreshSeaAutoReset` then restarts it on a fresh sea.
 
 Training wraps it in `FreshSeaAutoReset` (`nest_mjx.envs.autoreset`): a finished env
@@ -53,10 +59,14 @@ DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # training seas' direction b
 class NestStabiliserEnv(Env):
     """One Nest USV in one sea state of the chosen band; the agent commands platform rates."""
 
-    def __init__(self, sea: str = "rough", config: SimConfig = SimConfig(), simulator: Simulator | None = None) -> None:
+    def __init__(self, sea: str = "rough", config: SimConfig = SimConfig(), simulator: Simulator | None = None,
+                 learn_after_s: float = WARMUP_S) -> None:
         if sea not in BANDS:
             raise ValueError(f"unknown sea {sea!r}; choose one of {sorted(BANDS)}")
+        if not learn_after_s >= 0.0:
+            raise ValueError(f"learn_after_s must be >= 0 s, got {learn_after_s!r}")
         self.sea = sea
+        self.learn_after_s = float(learn_after_s)
         self.sim = simulator if simulator is not None else Simulator(config)
 
     @property
@@ -81,7 +91,7 @@ class NestStabiliserEnv(Env):
         obs = observe_one(self.sim, sim_state).vector()
         zero = jnp.zeros((), jnp.float32)
         info = {"rng": k_next, "last_action": jnp.zeros(2, jnp.float32), "nonfinite": jnp.zeros((), bool),
-                "power_on_s": zero}
+                "power_on_s": zero, "cold_start": jnp.ones((), bool)}
         metrics = {"nest_tilt_deg": zero, "deck_tilt_deg": zero, "below_1deg": zero, "scored": zero}
         return State(pipeline_state=sim_state, obs=obs, reward=zero, done=zero, metrics=metrics, info=info)
 
@@ -102,7 +112,8 @@ class NestStabiliserEnv(Env):
             "below_1deg": scored * (nest < ONE_DEG),
             "scored": scored,
         }
-        info = {**state.info, "last_action": action, "nonfinite": bad, "power_on_s": power_on_s}
+        info = {**state.info, "last_action": action, "nonfinite": bad, "power_on_s": power_on_s,
+                "cold_start": power_on_s <= self.learn_after_s}
         return state.replace(
             pipeline_state=sim_state,
             obs=obs,
@@ -113,9 +124,11 @@ class NestStabiliserEnv(Env):
         )
 
 
-def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig(), stagger: bool = True) -> Env:
+def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig(), stagger: bool = True,
+                      learn_after_s: float = WARMUP_S) -> Env:
     """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset, staggered first episodes."""
-    env = FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config), episode_steps, 1)))
+    env = FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config, learn_after_s=learn_after_s),
+                                                       episode_steps, 1)))
     return StaggeredEpisodes(env, episode_steps) if stagger else env
 
 
