@@ -436,6 +436,19 @@ def _recipe(settings: dict, folder: str, resumed: bool, parser: OneLineParser) -
     return recipe
 
 
+def _learning_note(settings: dict) -> str | None:
+    """A note where a stabiliser run is too short for any env to pass --learn-after (it would learn nothing)."""
+    if settings["agent"] != "stabiliser":
+        return None
+    from nest_mjx.sim.simulator import SimConfig
+
+    seconds = settings["steps"] // settings["envs"] * SimConfig().control_dt
+    if seconds > settings["learn_after"]:
+        return None
+    return (f"note: each env runs {seconds:g} s, never past --learn-after {settings['learn_after']:g} s after power-on: "
+            "the stabiliser will learn nothing (more --steps, fewer --envs or a smaller --learn-after)")
+
+
 def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace, parser: OneLineParser) -> int:
     """One agent's run: build, restore on resume, train with progress and checkpoints, export; exit status."""
     import jax
@@ -494,6 +507,8 @@ def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace,
             else f"on the stabiliser {settings['stabiliser']}, render suite {settings['suite']}")
     say(f"training the {recipe.agent} on {settings['sea']} seas, {what}: {config.num_envs} envs, "
         f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
+    if (note := _learning_note(settings)) is not None:
+        say(note)
     first_epoch = len(rows)
     if resumed:
         say(f"resuming after epoch {first_epoch} ({rows[-1]['env_steps'] if rows else 0} steps) from {checkpoint}")

@@ -157,6 +157,14 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
     return None
 
 
+def test_train_notes_a_stabiliser_run_too_short_to_learn(train_main) -> None:
+    note = sys.modules["train"]._learning_note
+    run = {"agent": "stabiliser", "envs": 32, "steps": 40_000, "learn_after": 40.0}  # 1250 steps an env: 25 s
+    assert "learn nothing" in note(run) and "25 s" in note(run)
+    assert note(run | {"steps": 96_000}) is None  # the CPU default: 60 s an env
+    assert note(run | {"learn_after": 20.0}) is None and note(run | {"agent": "lander"}) is None
+
+
 @MANY
 @given(data=st.data())
 def test_train_refuses_every_bad_combination_in_one_line_and_writes_nothing(
