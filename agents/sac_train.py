@@ -230,7 +230,7 @@ def make_train(env: Env, config: SACTrainConfig) -> tuple[InitFn, EpochFn]:
     def cycle(ls: LoopState, _: None) -> tuple[LoopState, tuple[Metrics, Metrics, Array]]:
         ls, step_stats = jax.lax.scan(env_step, ls, None, length=config.steps_per_update)
         key, k_learn = jax.random.split(ls.key)
-        ready = (ls.buffer.size >= config.warmup_steps) & (ls.buffer.size >= cfg.batch_size)
+        ready = ls.buffer.size >= max(config.warmup_steps, cfg.batch_size)
         train_state, update_stats = jax.lax.cond(ready, learn, skip, ls.train_state, ls.buffer, k_learn)
         ls = ls._replace(train_state=train_state, key=key, updates=ls.updates + ready * config.updates_per_step)
         return ls, (jax.tree.map(jnp.sum, step_stats), update_stats, ready)

@@ -356,25 +356,27 @@ def _full_record(controller: str) -> dict[str, Any] | None:
     return json.loads(path.read_text(encoding="utf-8"))["controllers"].get(controller)
 
 
-def _compare_with_full(full: dict[str, Any] | None, points: list[tuple[float, ...]], result: dict[str, np.ndarray]) -> np.ndarray:
+def _compare_with_full(
+    full: dict[str, Any] | None, points: list[tuple[float, ...]], result: dict[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
     """Print how far this run's per-sea tilts are from the full grid's for the same points and seas; return, per
     point, whether the full grid disqualified it (chatter or non-finite on any of its seas, most of which the CPU
-    check does not run)."""
-    disqualified = np.zeros(len(points), bool)
+    check does not run) and its worst command change there (nan where the full grid lacks the point)."""
+    disqualified, worst = np.zeros(len(points), bool), np.full(len(points), np.nan)
     if full is None:
-        return disqualified
+        return disqualified, worst
     index = {tuple(p): i for i, p in enumerate(full["points"])}
     shared = [(i, index[p]) for i, p in enumerate(points) if p in index]
     if not shared:
         print("  (no point in common with the full grid's record)")
-        return disqualified
+        return disqualified, worst
     mine = np.array([result["nest_per_sea"][i] for i, _ in shared])
     theirs = np.array([[full["nest_tilt_per_sea_deg"][j][s] for s in CPU_SEAS] for _, j in shared])
     print(f"  against {(RESULTS / 'full.json').relative_to(ROOT)} ({len(shared)} points x {len(CPU_SEAS)} seas): "
           f"Nest tilt differs by at most {np.abs(mine - theirs).max():.4f} deg")
     for i, j in shared:
-        disqualified[i] = not math.isfinite(full["score"][j])
-    return disqualified
+        disqualified[i], worst[i] = not math.isfinite(full["score"][j]), full["command_change_rms_worst"][j]
+    return disqualified, worst
 
 
 def verdict(
@@ -431,12 +433,10 @@ def run_cpu(controllers: list[str], chunk: int, strict: bool) -> int:
             gains = ", ".join(f"{k}={v:g}" for k, v in zip(names, points[i]))
             nest = " / ".join(f"{v:.3f}" for v in result["nest"][i])
             print(f"  {'default ' if i == 0 else '        '}score {result['score'][i]:.4f}  {gains}  Nest (deg) {nest}")
-        full = _full_record(controller)
-        out_of_full = _compare_with_full(full, points, result)
+        out_of_full, full_chatter = _compare_with_full(_full_record(controller), points, result)
         for i in np.flatnonzero(out_of_full & np.isfinite(result["score"])):
             gains = ", ".join(f"{k}={v:g}" for k, v in zip(names, points[i]) if v != points[0][names.index(k)])
-            worst = full["command_change_rms_worst"][[tuple(p) for p in full["points"]].index(points[i])]
-            print(f"  {gains}: disqualified by the full grid (worst command change {worst:.3f} over its "
+            print(f"  {gains}: disqualified by the full grid (worst command change {full_chatter[i]:.3f} over its "
                   f"{len(SEAS)} seas, CHATTER_MAX {CHATTER_MAX:g}, or non-finite), not on these {len(CPU_SEAS)}")
         if not np.isfinite(result["score"][0]) or out_of_full[0]:
             print("  the defaults are disqualified (non-finite or chattering)")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import gzip
 import json
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -296,14 +297,18 @@ STABILISER_ROWS = {
 }
 
 
+def _eval_record(relative: str) -> dict:
+    """An `eval.py --json` record under bench/results/ (gzipped where it ends in .gz)."""
+    data = (ROOT / "bench" / "results" / relative).read_bytes()
+    return json.loads(gzip.decompress(data) if relative.endswith(".gz") else data)
+
+
 @pytest.mark.parametrize("trials, label", sorted(STABILISER_ROWS))
 def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> None:
     """A row of BENCHMARKS.md's table at the tuned gains (Nest tilt, its CI and efficacy per sea state, then the time
     below 1 deg) is the summary of the `eval.py --json` record (gzipped for the 1000 trials), run on the gains the
     tune wrote."""
-    path = ROOT / "bench" / "results" / STABILISER_ROWS[trials, label]
-    data = path.read_bytes()
-    record = json.loads(gzip.decompress(data) if path.suffix == ".gz" else data)
+    record = _eval_record(STABILISER_ROWS[trials, label])
     seas = record["summary"]["sea_states"]
     cells = r" \| ".join([rf"{NUMBER} \+- {NUMBER}, {NUMBER} %"] * 3)
     pattern = rf"\| {re.escape(trials)} \| {re.escape(label)} \| {cells} \| {NUMBER} / {NUMBER} / {NUMBER} % \|"
@@ -313,8 +318,6 @@ def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> Non
     assert record["run"]["trials"] == (1000 if trials.startswith("1000") else "paper") and record["run"]["warmup_s"] == WARMUP_S
     tuned_at = tuned_gains_record()["commit"]
     if not record["run"]["commit"].startswith(tuned_at):  # a later CPU record: made on a descendant of the tune
-        import subprocess
-
         ancestor = subprocess.run(["git", "merge-base", "--is-ancestor", tuned_at, record["run"]["commit"]], cwd=ROOT,
                                   capture_output=True, timeout=10, check=False)
         assert ancestor.returncode == 0, (record["run"]["commit"], tuned_at, ancestor.stderr)
@@ -322,7 +325,7 @@ def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> Non
 
 def test_the_learned_landers_row_is_its_record() -> None:
     """BENCHMARKS.md's row of the first GPU-trained lander on the paper's trials is its `eval.py --json` record."""
-    seas = json.loads((ROOT / "bench/results/h200-lander-8min/paper_sac.json").read_text())["summary"]["sea_states"]
+    seas = _eval_record("h200-lander-8min/paper_sac.json")["summary"]["sea_states"]
     triple = r" / ".join([NUMBER] * 3)
     pattern = rf"\| learned, H200 8.5 min \(not shipped\) \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
     values = [seas[s]["success"]["landed"] for s in PRESETS]
@@ -333,8 +336,7 @@ def test_the_learned_landers_row_is_its_record() -> None:
 def test_readme_quotes_the_tuned_baselines_records() -> None:
     """README's status paragraph: pid_ff's 1000-trial Nest tilts and rough efficacy, and the paper-trial tie."""
     def seas(relative: str) -> dict:
-        data = (ROOT / "bench" / "results" / relative).read_bytes()
-        return json.loads(gzip.decompress(data) if relative.endswith(".gz") else data)["summary"]["sea_states"]
+        return _eval_record(relative)["summary"]["sea_states"]
 
     triple = r" / ".join([NUMBER] * 3)
     best = seas(STABILISER_ROWS["1000 per sea state", "pid_ff"])

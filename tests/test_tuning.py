@@ -143,6 +143,8 @@ def test_cpu_check_keeps_the_full_grids_disqualifications(tuner, capsys) -> None
     full = {"points": [list(p) for p in points[::-1]], "score": [0.18, float("inf"), 0.17],  # grid order differs
             "nest_tilt_per_sea_deg": per_sea}
     result = {"nest_per_sea": np.full((3, len(tuner.CPU_SEAS)), 0.2)}
-    assert tuner._compare_with_full(full, points, result).tolist() == [False, True, False]
+    full["command_change_rms_worst"] = [0.1, 0.33, 0.2]
+    disqualified, worst = tuner._compare_with_full(full, points, result)
+    assert disqualified.tolist() == [False, True, False] and worst.tolist() == [0.2, 0.33, 0.1]
     assert "differs by at most 0.0000 deg" in capsys.readouterr().out
-    assert tuner._compare_with_full(None, points, result).tolist() == [False] * 3
+    assert tuner._compare_with_full(None, points, result)[0].tolist() == [False] * 3

@@ -12,6 +12,8 @@ on the sea that is running (no warm-up to pay again), a non-finite one resets on
 time limits, and the sensor power-ons that follow them, fall apart instead of landing on
 the same step: measured on the CPU before it existed, a batch restarting in step filled
 whole epochs of the replay buffer with cold-start data (BENCHMARKS.md, stabiliser II).
+Since the trainer stores nothing from the cold start (`nest_stabiliser`'s
+`info["cold_start"]`), in-step restarts would instead leave whole epochs with nothing to store.
 """
 
 from __future__ import annotations

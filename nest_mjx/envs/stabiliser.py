@@ -26,12 +26,12 @@ scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the til
 it), so the training efficacy is the evaluation's measure and not diluted by the cold start every
 episode begins with. The trainer learns from the same steps by default: until `learn_after_s`
 (`WARMUP_S` unless given) the state's `info["cold_start"]` is set and `agents.sac_train` keeps its
-transitions out of the buffer. In the
-filters' first seconds the readings are degrees and degrees per second off, and their gains settle
-over tens of seconds; a memoryless policy fed that mixture of filter ages learned badly (a 2-minute
-H200 run at 0.69 deg, where the policy trained on settled filters holds 0.26 deg; the CPU
-experiments in BENCHMARKS.md, "Stabiliser II"). A non-finite physics state sets `info["nonfinite"]` and
-ends the episode; `FreshSeaAutoReset` then restarts it on a fresh sea.
+transitions out of the buffer. In the filters' first seconds the readings are degrees and degrees
+per second off, and their gains settle over tens of seconds; a memoryless policy fed that mixture
+of filter ages learned badly (a 2-minute H200 run at 0.69 deg, where the policy trained on settled
+filters holds 0.26 deg; the CPU experiments in BENCHMARKS.md, "Stabiliser II"). A non-finite
+physics state sets `info["nonfinite"]` and ends the episode; `FreshSeaAutoReset` then restarts it
+on a fresh sea.
 
 Training wraps it in `FreshSeaAutoReset` (`nest_mjx.envs.autoreset`): a finished env
 restarts on a fresh sea, not on its first one as Brax's `AutoResetWrapper` would.
