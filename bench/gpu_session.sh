@@ -55,7 +55,7 @@ for stage in $stages; do
                 step 85 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --mission off --json "$out/trials1000_$c.json"
             done ;;
         ideal)
-            for c in pid feedforward pid_ff sac; do
+            for c in $active; do
                 step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --mission off --json "$out/ideal1000_$c.json"
             done ;;
         extreme)  # issue 17: one simulated hour per condition and controller, all 48 trials in one scan
