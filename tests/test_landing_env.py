@@ -24,7 +24,7 @@ from nest_mjx.control.landers import (
     ACTION_IDS, DEAD_RECKON_S, full_view_height, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init,
     vessel_offset,
 )
-from nest_mjx.envs.landing import NestLandingEnv
+from nest_mjx.envs.landing import LANDED_BONUS, TOUCHDOWN_WEIGHT, NestLandingEnv, approach_potential, landing_reward
 from nest_mjx.rendering import RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.rotations import rpy_from_quat
 from nest_mjx.uav.outcome import LandingOutcome
@@ -138,6 +138,29 @@ def test_a_uav_dropped_into_the_water_crashes_there(episode):
     assert logs["outcome"][-1, LANDERS] == LandingOutcome.CRASHED_WATER
     decided = np.argmax(logs["outcome"][:, LANDERS] != LandingOutcome.FLYING)
     assert decided < 30  # within 3 s of the drop
+
+
+def _info(outcome: LandingOutcome, offset: tuple[float, float, float], touchdown: tuple[float, float] | None) -> dict:
+    """The parts of the env's info the reward reads."""
+    speed = jnp.full(2, jnp.nan) if touchdown is None else jnp.asarray(touchdown)
+    return {"outcome": jnp.asarray(int(outcome)), "truth": {"pad_offset": jnp.asarray(offset)}, "touchdown_speed": speed}
+
+
+def test_the_reward_charges_the_touchdown_speed_once_at_first_contact():
+    """Progress alone in flight; at first contact the squared speeds over the task's limits cost TOUCHDOWN_WEIGHT
+    each (a softer touchdown pays more), never again after it; the landing's bonus when it is decided."""
+    task = LandingTask()
+    high, low = _info(LandingOutcome.FLYING, (0.3, 0.0, -2.0), None), _info(LandingOutcome.FLYING, (0.1, 0.0, -1.0), None)
+    progress = float(approach_potential(high["truth"]) - approach_potential(low["truth"]))
+    assert float(landing_reward(high, low, task)) == pytest.approx(progress) and progress > 0
+    at_limits = (task.touchdown_vertical, task.touchdown_horizontal)
+    for speed, cost in ((at_limits, 2 * TOUCHDOWN_WEIGHT), ((0.4, 0.0), TOUCHDOWN_WEIGHT * (0.4 / at_limits[0]) ** 2)):
+        contact = _info(LandingOutcome.FLYING, (0.0, 0.0, -0.1), speed)
+        step = float(landing_reward(low, contact, task)) - float(approach_potential(low["truth"]) - approach_potential(contact["truth"]))
+        assert step == pytest.approx(-cost, rel=1e-6)
+        settled = _info(LandingOutcome.LANDED, (0.0, 0.0, -0.1), speed)
+        assert float(landing_reward(contact, settled, task)) == pytest.approx(LANDED_BONUS)
+    assert 2 * TOUCHDOWN_WEIGHT < LANDED_BONUS  # a landing at the limits still pays
 
 
 # --- the landers' parts, without the env ----------------------------------------------------------

@@ -32,8 +32,10 @@ pad, as the decrease of `approach_potential` (the horizontal offset weighted
 `HORIZONTAL_WEIGHT` times the height above it: a metre closer over the pad is worth more
 than a metre lower, so that dropping straight down, which the plain 3-D distance rewards
 most at every start of the task's box, is not what pays), plus 10 when the episode ends landed, -10 when it
-ends crashed (water, hull, touchdown), -5 when lost or timed out; 0 on a non-finite
-step. done: the outcome is decided, or the physics went non-finite.
+ends crashed (water, hull, touchdown), -5 when lost or timed out; at first contact, minus
+`TOUCHDOWN_WEIGHT` x the sum of the squared touchdown speeds relative to the pad over the
+task's limits (along the pad normal, across it), so that a soft touchdown pays before a hard
+one crashes; 0 on a non-finite step. done: the outcome is decided, or the physics went non-finite.
 
 Reset: a sea state from the band (as `nest_stabiliser`), the hull settled on the local
 surface, `warmup_s` of the stabiliser running (the UAV parked `PARKED` high, held at rest,
@@ -75,6 +77,9 @@ DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # seas from any direction, a
 PARKED = (0.0, 0.0, 500.0)  # m: where the UAV waits out the warm-up, held at rest (out of every sensor's way)
 LANDED_BONUS, CRASH_PENALTY, LOST_PENALTY = 10.0, -10.0, -5.0
 HORIZONTAL_WEIGHT = 3.0  # the approach potential's weight on the horizontal offset (module docstring; chosen, not tuned)
+#: at first contact, minus this x the sum of the squared touchdown speeds over the task's limits: a touchdown at both
+#: limits costs 8 of the landing's 10, a 0.4 m/s descent onto a still pad 0.64 (module docstring; chosen, not tuned)
+TOUCHDOWN_WEIGHT = 4.0
 _CRASHED = (LandingOutcome.CRASHED_WATER, LandingOutcome.CRASHED_HULL, LandingOutcome.CRASHED_TOUCHDOWN)
 
 
@@ -248,22 +253,26 @@ class NestLandingEnv(Env):
         sim = sim._replace(payload=sim.payload._replace(marker_seen=jnp.any(pad_rays > 0)))
         info = self._info(sim, landing.degradation, pad_rays, k_next, state.info["nonfinite"] | bad)
         obs = _blank_if(bad, obs)
-        reward = jnp.where(bad, 0.0, self._reward(state.info, info))
+        reward = jnp.where(bad, 0.0, landing_reward(state.info, info, self.task))
         done = (info["outcome"] != LandingOutcome.FLYING) | info["nonfinite"]
         return state.replace(
             pipeline_state=LandingState(sim, memory, landing.degradation), obs=obs, reward=reward.astype(jnp.float32),
             done=done.astype(jnp.float32), metrics={"distance": info["truth"]["distance"]}, info=info,
         )
 
-    @staticmethod
-    def _reward(before: dict, after: dict) -> jax.Array:
-        """Progress toward the standing point plus the ending's bonus or penalty (module docstring)."""
-        ended = (before["outcome"] == LandingOutcome.FLYING) & (after["outcome"] != LandingOutcome.FLYING)
-        outcome = after["outcome"]
-        crashed = jnp.isin(outcome, jnp.asarray([int(c) for c in _CRASHED]))
-        ending = jnp.where(outcome == LandingOutcome.LANDED, LANDED_BONUS, jnp.where(crashed, CRASH_PENALTY, LOST_PENALTY))
-        progress = approach_potential(before["truth"]) - approach_potential(after["truth"])
-        return progress + jnp.where(ended, ending, 0.0)
+
+def landing_reward(before: dict, after: dict, task: LandingTask) -> jax.Array:
+    """One decision's reward from the env's info before and after it: progress toward the standing point, the
+    touchdown's speed at first contact and the ending's bonus or penalty (module docstring)."""
+    ended = (before["outcome"] == LandingOutcome.FLYING) & (after["outcome"] != LandingOutcome.FLYING)
+    outcome = after["outcome"]
+    crashed = jnp.isin(outcome, jnp.asarray([int(c) for c in _CRASHED]))
+    ending = jnp.where(outcome == LandingOutcome.LANDED, LANDED_BONUS, jnp.where(crashed, CRASH_PENALTY, LOST_PENALTY))
+    progress = approach_potential(before["truth"]) - approach_potential(after["truth"])
+    touched = jnp.isnan(before["touchdown_speed"][0]) & ~jnp.isnan(after["touchdown_speed"][0])
+    limits = jnp.asarray([task.touchdown_vertical, task.touchdown_horizontal])
+    touchdown = -TOUCHDOWN_WEIGHT * jnp.sum((jnp.nan_to_num(after["touchdown_speed"]) / limits) ** 2)
+    return progress + jnp.where(ended, ending, 0.0) + jnp.where(touched, touchdown, 0.0)
 
 
 def approach_potential(truth: dict[str, jax.Array]) -> jax.Array:
@@ -274,4 +283,4 @@ def approach_potential(truth: dict[str, jax.Array]) -> jax.Array:
 
 register_environment("nest_landing", NestLandingEnv)
 
-__all__ = ["HORIZONTAL_WEIGHT", "LandingState", "NestLandingEnv", "approach_potential"]
+__all__ = ["HORIZONTAL_WEIGHT", "TOUCHDOWN_WEIGHT", "LandingState", "NestLandingEnv", "approach_potential", "landing_reward"]
