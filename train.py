@@ -93,12 +93,15 @@ def default_size(agent: str, gpu: bool) -> tuple[int, Callable[[int], int]]:
 def stabiliser_recipe(settings: dict) -> Recipe:
     """The SAC deck stabiliser on `nest_stabiliser` (settings: sea, envs, steps, seed, episode_steps, sensors,
     learn_after)."""
+    import jax
+
     from agents.export import actor_policy
     from agents.sac import SACConfig
     from agents.sac_train import SACTrainConfig, make_train
     from nest_mjx.envs.stabiliser import make_training_env
     from nest_mjx.sensors.settling import WARMUP_S
     from nest_mjx.sensors.suite import SENSOR_SUITES
+    from nest_mjx.sharding import divisible
     from nest_mjx.sim.simulator import SimConfig
 
     envs = settings["envs"]
@@ -110,7 +113,8 @@ def stabiliser_recipe(settings: dict) -> Recipe:
         warmup_steps=min(10 * envs * 10, settings["steps"] // 10),
         updates_per_step=4 if wide else 8,
         steps_per_update=1,
-        buffer_capacity=max(min(2_000_000, settings["steps"]), 2 * batch),
+        # rows (capacity + the scratch row) that split evenly over the devices; on one device, as given
+        buffer_capacity=divisible(max(min(2_000_000, settings["steps"]), 2 * batch) + 1, jax.device_count()) - 1,
         steps_per_epoch=max(10, min(100, 50_000 // envs)) // 2 * 2,
         seed=settings["seed"],
         sac=SACConfig(batch_size=batch, init_alpha=0.1, gamma=GAMMA),
@@ -265,11 +269,14 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
     if not gpu and envs > CPU_MAX_ENVS:
         parser.error(f"--envs {envs}: on a CPU at most {CPU_MAX_ENVS} (XLA:CPU hangs in a wider batched mjx.step; "
                      "docs/xla_cpu_batch_hang.py)")
+    if envs % jax.device_count():
+        parser.error(f"--envs {envs}: the envs must split evenly over the {jax.device_count()} devices")
     steps = args.steps or default_steps(envs)
     if steps < envs:
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
     _check_new_folder(folder, parser)
-    common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0}
+    common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0,
+              "devices": jax.device_count()}
     if agent == "stabiliser":
         from nest_mjx.sensors.settling import WARMUP_S
 
@@ -404,6 +411,9 @@ def main(argv: list[str] | None = None) -> int:
     """Parse, plan, then train every planned agent run in order; exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
+    from nest_mjx.sharding import initialize_distributed
+
+    initialize_distributed()  # a multi-host launch (README): every host's devices join one mesh
     if args.checkpoint_every < 0:
         parser.error(f"--checkpoint-every {args.checkpoint_every:g}: expected seconds >= 0")
     plan = _plan(args, parser)
@@ -471,6 +481,11 @@ def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace,
         if saved_steps != logged_steps:  # a checkpoint from before the fix: its state ran ahead of its rows
             parser.error(f"--resume {folder!r}: the checkpoint holds {saved_steps} steps but its metrics end at "
                          f"{logged_steps}; it cannot continue exactly (start a new run)")
+    if jax.device_count() > 1:  # data-parallel: the envs and the replay rows split over the devices (nest_mjx.sharding)
+        from nest_mjx.sharding import data_mesh, place
+
+        buffer_rows = getattr(config, "buffer_capacity", -2) + 1
+        state = place(state, data_mesh(), (config.num_envs, buffer_rows))
     try:
         prepare_folder(folder)
         if not resumed:

@@ -3,7 +3,8 @@
 Subpackages by concern, lowest first; a module imports only from its own subpackage and
 those listed before it (tests/test_layout.py checks this):
 
-  rotations, cli  shared math and command-line plumbing (no simulator imports)
+  rotations, cli, sharding
+                shared math, command-line plumbing and data-parallel placement (no simulator imports)
   nest/         the 3-RPU platform: kinematics, leg drivers, its MJCF
   vessel/       the hull: mesh, hydrostatics, the vessel MJCF that carries the Nest
   sensors/      every sensor model: IMUs, attitude filter, GPS/compass, the sensor suite

@@ -13,6 +13,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 NEST_MJX_ALLOWED: dict[str, set[str]] = {
     "rotations": set(),
     "cli": set(),
+    "sharding": set(),
     "nest": {"rotations"},
     "vessel": {"rotations", "nest", "waves"},
     "sensors": {"rotations", "waves"},
@@ -20,7 +21,8 @@ NEST_MJX_ALLOWED: dict[str, set[str]] = {
     "control": {"rotations", "nest", "vessel", "sensors", "sim", "uav", "rendering", "waves"},  # the landers' twists, images
     "envs": {"rotations", "nest", "vessel", "sensors", "sim", "control", "uav", "rendering", "waves"},
     # The mission flies the landing env (its UAV, its renders) on top of the stabiliser trials.
-    "evaluation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "envs", "uav", "rendering", "waves"},
+    "evaluation": {"rotations", "nest", "vessel", "sensors", "sim", "control", "envs", "uav", "rendering", "sharding",
+                   "waves"},
     "uav": {"rotations", "nest", "vessel", "sensors", "sim", "waves"},
     "rendering": {"rotations", "nest", "vessel", "waves"},  # the UAV's cameras and LiDAR: scene geometry + the sea
     # Seeing a trial: replays evaluation's trajectories (the UAV and its images will join); rerun only in here.

@@ -57,7 +57,8 @@ from nest_mjx.control.landers import scripted_lander, sensor_lander, sensor_land
 from nest_mjx.control.stabilisers import Stabiliser, observe
 from nest_mjx.envs.landing import PARKED, NestLandingEnv
 from nest_mjx.sensors.settling import WARMUP_S
-from nest_mjx.evaluation.trials import CPU_CHUNK, SENSOR_STREAM, sea_states
+from nest_mjx.evaluation.trials import SENSOR_STREAM, chunks, sea_states
+from nest_mjx.sharding import place
 from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.sensors.suite import SENSOR_SUITES, SensorSuite
 from nest_mjx.sim.simulator import SimConfig, SimState
@@ -277,7 +278,7 @@ def run_missions(
     seeds: np.ndarray,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Every trial's mission (in chunks of `trials.CPU_CHUNK` on a CPU): per-trial numpy arrays.
+    """Every trial's mission (in chunks, split over the devices: `trials.chunks`): per-trial numpy arrays.
 
     The tilt columns of `trials.run_trials` over the mission (`mean_deck_tilt_deg`,
     `mean_nest_tilt_deg`, `below_1deg_pct`, `nonfinite`), and `outcome` (int,
@@ -292,13 +293,13 @@ def run_missions(
     except TypeError:
         lander = _ByIdentity(lander)
     n = len(seeds)
-    chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK)
-    padded = np.arange(-(-n // chunk) * chunk) % n  # whole chunks, one compiled shape
+    chunk, padded, mesh = chunks(n)
     limit = max_decisions(env.task)
     outs = []
     for start in range(0, padded.size, chunk):
         idx = padded[start : start + chunk]
         sea = sea_states(np.asarray(wind_speed)[idx], np.asarray(wind_direction_deg)[idx], np.asarray(seeds)[idx])
+        sea = sea if mesh is None else place(sea, mesh, (chunk,))  # the trials split over the devices
         state = launch(env, *warm_up(env, sea), sea)
         memory, record = lander.init(chunk), _record_init(state)
         real = np.arange(chunk) < n - start  # padding repeats trials: not counted twice

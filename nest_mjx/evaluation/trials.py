@@ -21,11 +21,13 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh
 
 from nest_mjx.sim.simulator import Simulator
 from nest_mjx.control.stabilisers import Stabiliser, baseline, observe
 from nest_mjx.sensors.settling import WARMUP_S
 from nest_mjx.evaluation.trajectory import Trajectory, trial_frame
+from nest_mjx.sharding import data_mesh, place
 from waves import SeaState
 from waves.sea_state import FETCH_M
 from waves.spectra import eckv_omega_c_from_fetch
@@ -145,6 +147,16 @@ rollout_metrics_jit = jax.jit(
 )
 
 
+def chunks(n: int, data_parallel: bool = True) -> tuple[int, np.ndarray, Mesh | None]:
+    """How `n` trials run: (chunk, trial index of every slot, mesh). All at once on an accelerator, `CPU_CHUNK` at a
+    time on a CPU, as whole chunks (the last padded with repeats: one compiled shape); with several devices
+    (`data_parallel`) a chunk holds a whole share for each and `mesh` splits it over them (`nest_mjx.sharding`)."""
+    devices = jax.device_count() if data_parallel else 1
+    chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK)
+    chunk = -(-chunk // devices) * devices
+    return chunk, np.arange(-(-n // chunk) * chunk) % n, data_mesh() if devices > 1 else None
+
+
 def run_trials(
     controller: str,
     wind_speed: np.ndarray,
@@ -158,6 +170,7 @@ def run_trials(
     progress: Callable[[int], None] | None = None,
     omega_c: np.ndarray | None = None,
     per_env: bool = False,
+    data_parallel: bool = True,
 ) -> dict[str, Any]:
     """Run all trials in parallel with a named baseline, or `stabiliser` = (fn, params, memory).
 
@@ -168,13 +181,13 @@ def run_trials(
     params carry one entry per trial on a leading axis (`stabilisers.side_by_side`: several controllers in one run);
     with `trajectory_of` = i (0-based), also `trajectory`: trial i's `Trajectory` (numpy), from the same run.
     `progress(k)` is called as each chunk of trials finishes, with how many of the n it held (a progress bar's update).
+    With several devices the trials split over them (`data_parallel`; False runs them all on the first one).
     """
     sim = default_simulator() if sim is None else sim
     stabiliser, params, memory = stabiliser if stabiliser is not None else baseline(controller, sim)
     dt = sim.config.control_dt
     n = len(seeds)
-    chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK)
-    padded = np.arange(-(-n // chunk) * chunk) % n  # whole chunks, one compiled shape
+    chunk, padded, mesh = chunks(n, data_parallel)
     outs, recorded = [], {}
     for start in range(0, padded.size, chunk):
         idx = padded[start : start + chunk]
@@ -183,6 +196,9 @@ def run_trials(
         # Always traced with a trajectory (one env's few floats a step), so that a recorded and an
         # unrecorded evaluation of the same shape share one compilation.
         chunk_params = jax.tree.map(lambda x: np.asarray(x)[idx], params) if per_env else params
+        if mesh is not None:  # the trials split over the devices, the shared weights on every one
+            sea = place(sea, mesh, (chunk,))
+            chunk_params = place(chunk_params, mesh, (chunk,) if per_env else ())
         out = rollout_metrics_jit(sim, stabiliser, chunk_params, memory, sea, round(warmup_s / dt),
                                   round(scored_s / dt), per_env_params=per_env, trajectory=True,
                                   trajectory_env=(trajectory_of or 0) % chunk)
@@ -212,6 +228,7 @@ def run_trials(
 __all__ = [
     "CONTROLLERS",
     "CPU_CHUNK",
+    "chunks",
     "STOP_MARGIN_M",
     "STOP_REARM_M",
     "default_simulator",
