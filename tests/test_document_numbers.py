@@ -345,3 +345,15 @@ def test_readme_quotes_the_tuned_baselines_records() -> None:
     sac, pid_ff = seas("cpu-paper-trials-tuned/sac.json"), seas("cpu-paper-trials-tuned/pid_ff.json")
     _check("README.md", rf"tie \({triple} against {triple} deg, on the CPU\)",
            [sac[s]["mean_nest_tilt_deg"]["mean"] for s in PRESETS] + [pid_ff[s]["mean_nest_tilt_deg"]["mean"] for s in PRESETS])
+
+
+def test_the_cpu_mujoco_peer_table_is_its_record() -> None:
+    """BENCHMARKS.md's CPU MuJoCo peer rows (thousands with commas) are `bench/cpu_mujoco_peer.py --ours`'s record."""
+    record = json.loads((ROOT / "bench/results/cpu-mujoco-peer/cpu_mujoco_peer.json").read_text())
+    for row in record["vs"]["per_batch"]:
+        count = r"([0-9,]+)"
+        pattern = (rf"\| {row['batch']} \| {count} \({row['batch']}\) \| {count} \| {NUMBER} \| {NUMBER} / {NUMBER} \|")
+        printed = [p.replace(",", "") for p in _quoted("BENCHMARKS.md", pattern)]
+        values = [row[k] for k in ("peer_physics_steps_per_s", "ours_physics_steps_per_s", "ours_over_peer",
+                                   "peer_real_time_factor", "ours_real_time_factor")]
+        assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
