@@ -484,8 +484,8 @@ def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace,
     if jax.device_count() > 1:  # data-parallel: the envs and the replay rows split over the devices (nest_mjx.sharding)
         from nest_mjx.sharding import data_mesh, place
 
-        buffer_rows = getattr(config, "buffer_capacity", -2) + 1
-        state = place(state, data_mesh(), (config.num_envs, buffer_rows))
+        replay = (config.buffer_capacity + 1,) if hasattr(config, "buffer_capacity") else ()  # SAC's rows + scratch row
+        state = place(state, data_mesh(), (config.num_envs, *replay))
     try:
         prepare_folder(folder)
         if not resumed:
