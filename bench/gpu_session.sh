@@ -4,7 +4,7 @@
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
 # 4 x 85 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench brax extreme
+#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench brax suite extreme
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -62,6 +62,10 @@ for stage in $stages; do
             step 560 landing_bench env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/landing_bench.py --batches 1024 4096 --json "$out/landing_bench.json" ;;
         brax)  # issue 16: Brax's own SAC beside ours on nest_stabiliser (~7-8 min; its policies scored later on the CPU)
             step 590 brax_peer python3 bench/brax_sac_peer.py --json "$out/brax_peer.json" ;;
+        suite)  # issue 16: bench/run.py's stages (env SUITE_STAGES), kept in the ignored runs/suite so that a later call
+            # on the warm machine resumes them; a copy comes back in the archive
+            step 590 suite python3 bench/run.py --out runs/suite --stages ${SUITE_STAGES:-waves sim env train}
+            cp -r runs/suite "$out/" 2>/dev/null ;;
         extreme)  # issue 17: one simulated hour per condition and controller, all 48 trials in one scan
             step 560 extreme python3 bench/extreme_seas.py --seconds 3600 --weights "$policy" --json "$out/extreme_seas.json" ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;
