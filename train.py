@@ -251,6 +251,11 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
     if recorded["agent"] == "stabiliser":
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
         recorded.setdefault("learn_after", 0.0)  # a run from before --learn-after learned from every step
+    import jax
+
+    if recorded.setdefault("devices", 1) != jax.device_count():  # its envs and replay rows split over that many
+        parser.error(f"--resume {args.resume!r}: the run trains on {recorded['devices']} devices and JAX sees "
+                     f"{jax.device_count()}; resume it on {recorded['devices']} (CUDA_VISIBLE_DEVICES)")
     for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
         given = getattr(args, flag)
         if given is not None and given != recorded.get(flag):
@@ -411,11 +416,11 @@ def main(argv: list[str] | None = None) -> int:
     """Parse, plan, then train every planned agent run in order; exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.checkpoint_every < 0:
+        parser.error(f"--checkpoint-every {args.checkpoint_every:g}: expected seconds >= 0")
     from nest_mjx.sharding import initialize_distributed
 
     initialize_distributed()  # a multi-host launch (README): every host's devices join one mesh
-    if args.checkpoint_every < 0:
-        parser.error(f"--checkpoint-every {args.checkpoint_every:g}: expected seconds >= 0")
     plan = _plan(args, parser)
     if not plan:
         print(f"train.py: every agent of the run in {args.resume!r} has finished; nothing to continue")

@@ -58,6 +58,7 @@ sys.path.insert(0, str(ROOT))
 from timing import timed  # noqa: E402  (bench/ is on sys.path when run as a script)
 from eval import git_commit, policy_stabiliser  # noqa: E402
 from train import EPISODE_STEPS, default_size, stabiliser_recipe  # noqa: E402
+from nest_mjx.evaluation.metrics import efficacy_pct  # noqa: E402
 
 UNEQUAL = (
     "cold start: ours stores no transition from a state in the 40 s after sensor power-on (info['cold_start']) and "
@@ -182,7 +183,7 @@ class Curve:
 def efficacy(sums: np.ndarray) -> float:
     """train.py's training efficacy (%) of summed tap windows: 1 - Nest tilt / deck tilt over the scored steps."""
     nest, deck = sums[0], sums[1]
-    return float(100.0 * (1.0 - nest / deck)) if deck > 0 else math.nan
+    return float(efficacy_pct(deck, nest)) if deck > 0 else math.nan
 
 
 def _first(points: list[dict], column: str, threshold: float) -> dict | None:

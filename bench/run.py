@@ -30,6 +30,8 @@ from pathlib import Path
 import jax
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from eval import git_commit  # noqa: E402  (the repository's own record of the checkout)
 STAGES = ("waves", "sim", "env", "landing", "train", "peer")
 BATCHES = {"cpu": ["1", "16", "64"], "accelerator": ["1", "256", "1024", "4096", "16384"]}
 THRESHOLDS_PCT = (85.0, 90.0)
@@ -92,13 +94,6 @@ def markdown_tables(name: str, record: object) -> list[str]:
     return lines
 
 
-def commit() -> str:
-    """The checkout's commit, with a mark when the tree has changes."""
-    run = lambda *a: subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()  # noqa: E731
-    head = run("rev-parse", "--short", "HEAD") or "unknown"
-    return head + (" (modified)" if run("status", "--porcelain", "--untracked-files=no") else "")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="record folder (default bench/results/run-<device kind>)")
@@ -117,14 +112,16 @@ def main() -> None:
         if record_path(stage, out).exists():
             print(f"=== {stage}: recorded already ({record_path(stage, out)}), skipped", flush=True)
             continue
-        for cmd in commands(stage, out, batches, args.train_minutes):
+        stage_commands = commands(stage, out, batches, args.train_minutes)
+        for cmd in stage_commands:
             print(f"=== {stage}: {' '.join(cmd)}", flush=True)
             status = subprocess.run(cmd, cwd=ROOT).returncode
             if status != 0:
                 print(f"=== {stage}: exit {status}; the other stages go on", flush=True)
-        done[stage] = [" ".join(c) for c in commands(stage, out, batches, args.train_minutes)]
+        done[stage] = [" ".join(c) for c in stage_commands]
     summary["commands"].update(done)
-    summary.update(device=device.device_kind, platform=device.platform, jax=jax.__version__, commit=commit(),
+    head, dirty = git_commit()
+    summary.update(device=device.device_kind, platform=device.platform, jax=jax.__version__, commit=head, dirty=dirty,
                    python=sys.version.split()[0])
     records = {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("*.json")) if p.name != "summary.json"}
     if (out / "train" / "metrics.csv").exists():

@@ -37,7 +37,7 @@ def test_a_recorded_stage_is_skipped_and_the_summary_holds_its_table(runner, tmp
     record = {"device": "cpu", "rows": [{"batch": 1, "fields_per_s": 8763.2}, {"batch": 16, "fields_per_s": 8266.0}]}
     (tmp_path / "waves.json").write_text(json.dumps(record))
     monkeypatch.setattr(runner.subprocess, "run", lambda *a, **k: pytest.fail(f"ran {a}"))
-    monkeypatch.setattr(runner, "commit", lambda: "abc1234")
+    monkeypatch.setattr(runner, "git_commit", lambda: ("abc1234", False))
     monkeypatch.setattr(sys, "argv", ["run.py", "--out", str(tmp_path), "--stages", "waves"])
     runner.main()
     summary = json.loads((tmp_path / "summary.json").read_text())

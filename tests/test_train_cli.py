@@ -287,6 +287,16 @@ def test_a_run_of_other_hyperparameters_is_refused_naming_them(run_folder: Path,
     assert "sac.gamma: 0.9 -> 0.5" in _one_line_refusal(trainer, capsys, folder)
 
 
+def test_a_run_of_another_device_count_is_refused(run_folder: Path, trainer, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    """Its envs and replay rows were split over that many devices (nest_mjx.sharding): resume it on as many."""
+    folder = _copy_run(run_folder, tmp_path / "four")
+    config = json.loads((folder / "config.json").read_text())
+    assert config["devices"] == 1
+    (folder / "config.json").write_text(json.dumps(config | {"devices": 4}))
+    assert "trains on 4 devices and JAX sees 1" in _one_line_refusal(trainer, capsys, folder)
+
+
 class _ReadOnly:
     """A folder nothing can be created in: chmod where that binds (not root), else chattr +i; skip if neither."""
 
