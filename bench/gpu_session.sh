@@ -2,7 +2,7 @@
 # A GPU session's work as named stages, logged to OUT/session.log; every file they write is
 # packed into OUT/results.tgz (the device tool returns at most 8 files).
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
-# 4 x 85 s at most) needs a second call for what is left; the archive keeps what finished.
+# 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench brax suite extreme
 set -u
@@ -52,7 +52,7 @@ for stage in $stages; do
             done ;;
         trials1000)
             for c in $active; do
-                step 85 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --mission off --json "$out/trials1000_$c.json"
+                step 110 "trials1000_$c" python3 eval.py --controller "$c" $(weights "$c") --trials 1000 --mission off --json "$out/trials1000_$c.json"
             done ;;
         ideal)
             for c in $active; do

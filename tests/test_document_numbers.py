@@ -291,6 +291,8 @@ def test_the_parser_refuses_a_drifted_number() -> None:
 #: BENCHMARKS.md's Stabiliser II table of the tuned baselines: (trials, controller label) -> the eval.py --json record.
 STABILISER_ROWS = {
     **{("1000 per sea state", c): f"h200-trials1000-tuned/trials1000_{c}.json.gz" for c in ("pid_ff", "pid", "feedforward")},
+    ("1000 per sea state", "sac, 3-minute retrain learning from 40 s on (not shipped)"):
+        "h100-stabiliser-learnafter-3min/trials1000_sac.json.gz",
     ("1000 per sea state", "sac, 2-minute power-on retrain (not shipped)"): "h200-stabiliser-poweron-2min/trials1000_sac.json.gz",
     **{("the paper's 15", c): f"cpu-paper-trials-tuned/{c}.json" for c in ("pid_ff", "pid", "feedforward")},
     ("the paper's 15", "sac, shipped `weights/stabiliser.npz`"): "cpu-paper-trials-tuned/sac.json",
@@ -323,11 +325,17 @@ def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> Non
         assert ancestor.returncode == 0, (record["run"]["commit"], tuned_at, ancestor.stderr)
 
 
-def test_the_learned_landers_row_is_its_record() -> None:
-    """BENCHMARKS.md's row of the first GPU-trained lander on the paper's trials is its `eval.py --json` record."""
-    seas = _eval_record("h200-lander-8min/paper_sac.json")["summary"]["sea_states"]
+#: BENCHMARKS.md's rows of the GPU-trained landers on the paper's trials: label -> the eval.py --json record.
+LANDER_ROWS = {"learned, H200 8.5 min (not shipped)": "h200-lander-8min/paper_sac.json",
+               "learned, H100 13 min with the touchdown term (not shipped)": "h100-lander-touchdown-13min/paper_sac.json"}
+
+
+@pytest.mark.parametrize("label", sorted(LANDER_ROWS))
+def test_the_learned_landers_row_is_its_record(label: str) -> None:
+    """BENCHMARKS.md's row of a GPU-trained lander on the paper's trials is its `eval.py --json` record."""
+    seas = _eval_record(LANDER_ROWS[label])["summary"]["sea_states"]
     triple = r" / ".join([NUMBER] * 3)
-    pattern = rf"\| learned, H200 8.5 min \(not shipped\) \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
+    pattern = rf"\| {re.escape(label)} \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
     values = [seas[s]["success"]["landed"] for s in PRESETS]
     values += [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
     _check("BENCHMARKS.md", pattern, values)
@@ -356,4 +364,15 @@ def test_the_cpu_mujoco_peer_table_is_its_record() -> None:
         printed = [p.replace(",", "") for p in _quoted("BENCHMARKS.md", pattern)]
         values = [row[k] for k in ("peer_physics_steps_per_s", "ours_physics_steps_per_s", "ours_over_peer",
                                    "peer_real_time_factor", "ours_real_time_factor")]
+        assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
+
+
+def test_the_landing_bench_row_is_its_record() -> None:
+    """BENCHMARKS.md's `nest_landing` decisions/s row (thousands with commas) is `bench/landing_bench.py`'s record."""
+    record = json.loads((ROOT / "bench/results/h100-landing-bench/landing_bench.json").read_text())
+    for row in record["rows"]:
+        pattern = (rf"\| {row['batch']} \| {NUMBER} \| {NUMBER} \| ([0-9,]+) \| {NUMBER} % \| {NUMBER} % \| {NUMBER} % \|")
+        printed = [p.replace(",", "") for p in _quoted("BENCHMARKS.md", pattern)]
+        values = [row["compile_s"], row["step_ms"], row["decisions_per_s"],
+                  *(100 * row[f"{part}_share"] for part in ("physics", "render", "rest"))]
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
