@@ -1,12 +1,13 @@
 """Benchmark of the vessel + Nest + waves simulator: physics steps per second and where the time goes.
 
-    python bench/sim_bench.py [--batches 1 1024 4096 16384] [--steps 25] [--json FILE]
+    python bench/sim_bench.py [--batches 1 1024 4096 16384] [--steps 25] [--backends jax warp] [--json FILE]
 
 Each row times `--steps` control steps (each `substeps` physics steps) of the full
 simulator under the locked controller inside one `lax.scan`, compile excluded and
 reported apart, then times its parts alone at the same batch: the wave heights (once per
 control step), the hull wrench (mesh hydrostatics + damping + wind, every physics step)
-and `mjx.step` (the constraint solver and integrator, every physics step).
+and `mjx.step` (the constraint solver and integrator, every physics step). `--backends` runs
+the rows under each of MJX's implementations (`SimConfig.backend`), side by side.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
+from nest_mjx.sim.config import BACKENDS, SimConfig
 from nest_mjx.sim.simulator import Simulator, locked_command
 from waves import sample_sea_states
 from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
@@ -65,6 +67,7 @@ def bench(sim: Simulator, batch: int, steps: int) -> dict:
     _, t_solver = timed(solver_only, state.data)
     physics_steps = batch * steps * cfg.substeps
     return {
+        "backend": cfg.backend,
         "batch": batch,
         "physics_steps_per_s": physics_steps / t_full,
         "control_step_ms": 1e3 * t_full / steps,
@@ -79,6 +82,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 1024, 4096, 16384])
     parser.add_argument("--steps", type=int, default=25)
+    parser.add_argument("--backends", nargs="+", choices=BACKENDS, default=["jax"])
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     sim = Simulator()
@@ -95,14 +99,16 @@ def main() -> None:
     }
     print(settings)
     rows = []
-    for batch in args.batches:
-        row = bench(sim, batch, args.steps)
-        rows.append(row)
-        print(
-            f"B={batch:6d}  {row['physics_steps_per_s']:12.0f} physics steps/s  control step {row['control_step_ms']:8.2f} ms "
-            f"(waves {row['waves_ms_per_control_step']:.2f}, wrench {row['wrench_ms_per_control_step']:.2f}, "
-            f"mjx.step {row['mjx_step_ms_per_control_step']:.2f})  compile {row['compile_s']:.1f} s"
-        )
+    for backend in args.backends:
+        sim = Simulator(SimConfig(backend=backend))
+        for batch in args.batches:
+            row = bench(sim, batch, args.steps)
+            rows.append(row)
+            print(
+                f"{backend:4s} B={batch:6d}  {row['physics_steps_per_s']:12.0f} physics steps/s  control step {row['control_step_ms']:8.2f} ms "
+                f"(waves {row['waves_ms_per_control_step']:.2f}, wrench {row['wrench_ms_per_control_step']:.2f}, "
+                f"mjx.step {row['mjx_step_ms_per_control_step']:.2f})  compile {row['compile_s']:.1f} s"
+            )
     if args.json:
         args.json.write_text(json.dumps({"settings": settings, "rows": rows}, indent=2))
 

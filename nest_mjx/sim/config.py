@@ -15,6 +15,10 @@ from nest_mjx.vessel.hydrostatics import DampingParams, WindParams
 from nest_mjx.vessel.mjcf import VesselConfig
 from waves import SeaState, WaveField, WaveGrid
 
+#: MJX implementations the simulator can step with (`SimConfig.backend`).
+BACKENDS = ("jax", "warp")
+
+
 class Payload(Protocol):
     """A body the vessel's model carries, with its own state and forces at every physics step (the UAV).
 
@@ -45,6 +49,9 @@ class SimConfig:
     of being hydrostatic under the local surface; see `HullForces.wrench`. Needs
     linear waves (grid choppiness 0). sensors: the IMU, attitude-filter and GPS models
     (`nest_mjx.sensors.suite.SensorSuite`); change them only to ask what the sensors cost.
+    backend: MJX's implementation of `mjx.step`, "jax" (any device; the default) or "warp"
+    (MuJoCo Warp kernels, `pip install 'mujoco-mjx[warp]'`; made for NVIDIA GPUs, and runs on
+    the CPU too, slowly); everything around the step (waves, hull wrench, sensors) stays JAX.
     """
 
     vessel: VesselConfig = VesselConfig()
@@ -56,8 +63,11 @@ class SimConfig:
     payload: Payload | None = None
     pressure_decay: bool = True
     sensors: SensorSuite = SensorSuite()
+    backend: str = "jax"
 
     def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend {self.backend!r} is not one of {', '.join(BACKENDS)}")
         if self.pressure_decay and self.grid.choppiness > 0.0:
             raise ValueError("pressure_decay needs linear waves: set grid choppiness to 0 or pressure_decay=False")
         ratio = self.control_dt / self.vessel.timestep
@@ -70,4 +80,4 @@ class SimConfig:
         return round(self.control_dt / self.vessel.timestep)
 
 
-__all__ = ["Payload", "SimConfig"]
+__all__ = ["BACKENDS", "Payload", "SimConfig"]

@@ -73,7 +73,7 @@ class Simulator:
     def __init__(self, config: SimConfig = SimConfig()) -> None:
         self.config = config
         self.model = vessel_model(config.vessel, None if config.payload is None else config.payload.add_to)
-        self.mjx_model = mjx.put_model(self.model, impl="jax")
+        self.mjx_model = mjx.put_model(self.model, impl=config.backend)  # MJX says in one line where warp-lang is missing
         self.layout = ModelLayout(self.model)
         self.hull = HullForces(config, self.model, self.layout.hull_id)
 
@@ -90,7 +90,8 @@ class Simulator:
     # --- one env ----------------------------------------------------------------------
     def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
         """One env at its still-water design pose, at rest."""
-        data = mjx.make_data(self.mjx_model, impl="jax")
+        # Warp allocates its data from the host model (its contact and constraint buffers are sized there)
+        data = mjx.make_data(self.model if self.config.backend == "warp" else self.mjx_model, impl=self.config.backend)
         k_sensors, k_payload, k_next = jax.random.split(key, 3)
         payload = self.config.payload
         return self._with_sensors(
