@@ -55,7 +55,8 @@ from collections.abc import Sequence
 from tqdm import tqdm
 
 from nest_mjx.evaluation import report
-from nest_mjx.cli import FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed
+from nest_mjx.cli import (FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed,
+                          use_compilation_cache)
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 from nest_mjx.sensors.settling import WARMUP_S
 
@@ -235,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     commit, dirty = git_commit() if args.json else (None, None)  # the code as it is when the run starts
 
     start = time.perf_counter()
+    use_compilation_cache()
     from nest_mjx.evaluation import trials  # slow (jax, MuJoCo): only after the input is known to be good
 
     if args.controller not in trials.CONTROLLERS:

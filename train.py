@@ -41,7 +41,7 @@ from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
 from nest_mjx.cli import (SENSOR_SUITE_NAMES, OneLineParser, finite_float, nonnegative_float, positive_float,
-                          positive_int, seed)
+                          positive_int, seed, use_compilation_cache)
 
 
 # --- what each agent's run needs: its default size, its trainer, its logged row and its export -----------------
@@ -420,6 +420,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--checkpoint-every {args.checkpoint_every:g}: expected seconds >= 0")
     from nest_mjx.sharding import initialize_distributed
 
+    use_compilation_cache()
     initialize_distributed()  # a multi-host launch (README): every host's devices join one mesh
     plan = _plan(args, parser)
     if not plan:

@@ -1,9 +1,11 @@
-"""Command-line plumbing shared by train.py and eval.py: one-line errors (exit 2) and argument types."""
+"""Command-line plumbing shared by train.py and eval.py: one-line errors (exit 2), argument types, and JAX's
+persistent compilation cache."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 from typing import Any, Callable, NoReturn
 
 MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
@@ -12,6 +14,22 @@ MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
 SENSOR_SUITE_NAMES: tuple[str, ...] = ("as-built", "no-offset", "ideal")
 #: The names of `nest_mjx.sensors.faults.FAULTS`, for `eval.py --fault` before jax is imported (checked likewise).
 FAULT_NAMES: tuple[str, ...] = ("none", "imu-frozen", "imu-delayed", "imu-biased", "gps-dropout")
+
+
+#: The persistent compilation cache's folder unless JAX_COMPILATION_CACHE_DIR or NEST_MJX_JAX_CACHE names another;
+#: NEST_MJX_JAX_CACHE=off leaves JAX without one.
+DEFAULT_CACHE = os.path.join(os.path.expanduser("~"), ".cache", "nest_mjx", "jax")
+
+
+def use_compilation_cache() -> None:
+    """Keep compiled XLA programs on disk, so that a resumed run or a repeated evaluation loads its programs instead of
+    compiling them again (minutes of a GPU call). A folder JAX was already given (its own JAX_COMPILATION_CACHE_DIR,
+    a caller's `jax.config`) is kept."""
+    import jax
+
+    folder = os.environ.get("NEST_MJX_JAX_CACHE", DEFAULT_CACHE)
+    if folder != "off" and not jax.config.jax_compilation_cache_dir:
+        jax.config.update("jax_compilation_cache_dir", folder)
 
 
 class OneLineParser(argparse.ArgumentParser):

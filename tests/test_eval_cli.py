@@ -708,3 +708,27 @@ def test_a_learned_lander_file_runs_as_its_greedy_actor(eval_cli, tmp_path: Path
     assert memory == ()
     protocol = types.SimpleNamespace(init=lambda n: (), act=lambda o, m: (None, m))
     assert eval_cli.learned_lander(protocol) is protocol
+
+
+@pytest.mark.parametrize("env, expected", [({}, "default"), ({"NEST_MJX_JAX_CACHE": "off"}, None),
+                                           ({"NEST_MJX_JAX_CACHE": "/tmp/elsewhere"}, "/tmp/elsewhere")])
+def test_the_scripts_keep_compiled_programs_where_asked(monkeypatch, env: dict, expected: str | None) -> None:
+    """train.py and eval.py give JAX a persistent compilation cache (a resumed run loads its programs): by default
+    under ~/.cache, elsewhere or not at all as NEST_MJX_JAX_CACHE says, and never over a folder JAX already has."""
+    import jax
+
+    from nest_mjx import cli
+
+    kept = jax.config.jax_compilation_cache_dir  # this session's (conftest.py)
+    assert kept
+    monkeypatch.delenv("NEST_MJX_JAX_CACHE", raising=False)
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    try:
+        cli.use_compilation_cache()
+        assert jax.config.jax_compilation_cache_dir == kept
+        jax.config.update("jax_compilation_cache_dir", None)
+        cli.use_compilation_cache()
+        assert jax.config.jax_compilation_cache_dir == (cli.DEFAULT_CACHE if expected == "default" else expected)
+    finally:
+        jax.config.update("jax_compilation_cache_dir", kept)
