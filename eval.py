@@ -385,7 +385,7 @@ def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan
     landing = report.Landing(
         outcome=mission.outcome_names(results["outcome"], results["nonfinite"]),
         center_distance_m=results["center_distance_m"], time_s=results["time_s"], window_s=results["window_s"],
-        touchdown_mps=results["touchdown_mps"],
+        touchdown_mps=results["touchdown_mps"], settle=results["settle"],
         lander=lander_name, degrade=degrade, task_version=env.task.version,
     )
     return results, landing, env.task

@@ -458,7 +458,8 @@ def test_progress_bar_on_a_terminal_unless_quiet(eval_cli, fake_trials, monkeypa
 
 # ---------------------------------------------------------------- the mission (bookkeeping, with a fake mission)
 
-MISSION_KEYS = TRIAL_KEYS | {"outcome", "task_version", "lander", "degrade", "touchdown_vertical_mps", "touchdown_horizontal_mps"}
+MISSION_KEYS = TRIAL_KEYS | {"outcome", "task_version", "lander", "degrade", "touchdown_vertical_mps", "touchdown_horizontal_mps",
+                             "settle_feet_on_pad", "settle_tilt_deg"}
 CODES = {"landed": 1, "crashed_water": 2, "crashed_hull": 3, "crashed_touchdown": 4, "lost": 5, "timed_out": 6}
 
 
@@ -486,6 +487,7 @@ def fake_mission(monkeypatch: pytest.MonkeyPatch, fake_trials: types.ModuleType,
             "time_s": np.where(touched, 10.0 + 3.0 * wind_speed + (seeds % 3), np.nan),
             "window_s": np.where(touched, 12.0 + 3.0 * wind_speed + (seeds % 3), 6.0),
             "touchdown_mps": np.where(touched[:, None], [[0.6, 0.2]], np.nan),
+            "settle": np.where(touched[:, None], [[4.0, 0.05]], np.nan),
         }
 
     fake.mission_env, fake.run_missions = mission_env, run_missions

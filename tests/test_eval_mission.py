@@ -80,6 +80,11 @@ def test_every_trial_is_decided_with_its_columns_filled(run) -> None:
             assert row["touchdown_vertical_mps"] <= SHORT.touchdown_vertical, row
             assert row["touchdown_horizontal_mps"] <= SHORT.touchdown_horizontal, row
             assert row["duration_s"] >= row["time_s"] + SHORT.settle_s - 1e-3
+            assert row["settle_feet_on_pad"] == 4 and 0.0 <= row["settle_tilt_deg"] < SHORT.upright_deg, row
+        soft = (row["outcome"] == "crashed_touchdown" and row["touchdown_vertical_mps"] <= SHORT.touchdown_vertical
+                and row["touchdown_horizontal_mps"] <= SHORT.touchdown_horizontal)
+        if soft:  # a soft touchdown that crashed failed the settle check: its record says which part
+            assert row["settle_feet_on_pad"] < 4 or row["settle_tilt_deg"] >= SHORT.upright_deg, row
     # The calm trial lands (the scripted lander landed the paper's 5 calm trials, bench/results/cpu-mission-paper); the
     # rougher seas' outcomes are what the mission measures, not a property of the plumbing (in rough seas it crashed
     # at touchdown in 2 of those 5).

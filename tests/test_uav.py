@@ -334,3 +334,18 @@ def test_an_outcome_sticks_and_the_hull_box_is_geometric():
     level = jnp.array([1.0, 0.0, 0.0, 0.0])
     assert bool(hull_strike(jnp.array([[2.0, 1.0, 0.0]]), jnp.zeros(3), level, **box))
     assert not bool(hull_strike(jnp.array([[2.0, 1.0, 0.2], [3.0, 0.0, 0.0]]), jnp.zeros(3), level, **box))
+
+
+@pytest.mark.parametrize(
+    "truths, feet, tilt_rad",
+    [
+        ([_truth(1.0, ON_PAD), _truth(3.0, ON_PAD)], 4, 0.0),  # landed
+        ([_truth(1.0, ON_PAD), _truth(3.0, ON_PAD, roll=0.5)], 4, 0.5),  # tipped over
+        ([_truth(1.0, ON_PAD, xy=(0.35, 0.0)), _truth(3.0, ON_PAD, xy=(0.35, 0.0))], 2, 0.0),  # two feet off the rim
+        ([_truth(1.0, ON_PAD, vel=(0.0, 0.0, -1.2))], np.nan, np.nan),  # too fast: decided at contact, no settle check
+    ],
+)
+def test_the_settle_check_records_which_of_its_conditions_failed(truths, feet, tilt_rad):
+    """The monitor keeps the feet touching the pad and the tilt at the settle check (only there): what a
+    crashed_touchdown with a soft touchdown failed."""
+    np.testing.assert_allclose(_run(truths).settle, [feet, tilt_rad], atol=1e-5)

@@ -192,7 +192,7 @@ class NestLandingEnv(Env):
         return {
             "rng": rng, "truth": truth, "teacher": scripted_lander(truth), "degradation": degradation, "pad_rays": pad_rays,
             "outcome": monitor.outcome, "center_distance": monitor.center_distance, "mission_time": monitor.mission_time,
-            "touchdown_speed": monitor.touchdown_speed, "time": sim.payload.time,
+            "touchdown_speed": monitor.touchdown_speed, "settle": monitor.settle, "time": sim.payload.time,
             "task_version": jnp.asarray(self.task.version, jnp.int32), "nonfinite": nonfinite,
         }
 

@@ -207,7 +207,7 @@ def launch(env: NestLandingEnv, sim: SimState, memory: Any, bad: jax.Array, sea)
     return jax.vmap(env.launch)(sim, memory, bad, keys)
 
 
-_VERDICT = ("outcome", "center_distance", "mission_time", "touchdown_speed", "nonfinite")  # the judge's, per trial
+_VERDICT = ("outcome", "center_distance", "mission_time", "touchdown_speed", "settle", "nonfinite")  # the judge's, per trial
 
 
 def _record_init(state: State) -> dict[str, jax.Array]:
@@ -285,7 +285,8 @@ def run_missions(
     `LandingOutcome`), `center_distance_m` (pad frame at the settle check; nan without
     one), `time_s` (launch to first contact; nan without one), `touchdown_mps` ((T, 2) the
     speed relative to the pad at first contact, along the pad's normal and across it: what
-    a `crashed_touchdown` exceeded; nan without contact), `window_s` (the scored mission's
+    a `crashed_touchdown` exceeded; nan without contact), `settle` ((T, 2) the feet touching the
+    pad and the UAV's tilt in rad at the settle check; nan without one), `window_s` (the scored mission's
     length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided.
     """
     try:
@@ -328,6 +329,7 @@ def run_missions(
         "center_distance_m": nan_if_bad(out["center_distance"]),
         "time_s": nan_if_bad(out["mission_time"]),
         "touchdown_mps": np.where(nonfinite[:, None], np.nan, np.asarray(out["touchdown_speed"], np.float64)),
+        "settle": np.where(nonfinite[:, None], np.nan, np.asarray(out["settle"], np.float64)),
         "window_s": np.asarray(out["samples"], np.float64) / env.task.decision_hz,
     }
 

@@ -63,13 +63,16 @@ class Landing:
     (at the settle check) and `time_s` (launch to first contact): nan where there was none;
     `window_s`: how long the mission's tilts were scored (launch to the outcome);
     `touchdown_mps` ((T, 2)): the speed relative to the pad at first contact, along its normal
-    and across it (the task's limits: 1.0 and 0.5 m/s), nan where there was none."""
+    and across it (the task's limits: 1.0 and 0.5 m/s), nan where there was none; `settle` ((T, 2)):
+    at the settle check, the feet touching the pad (of 4) and the UAV's tilt (rad), nan where there
+    was none (a `crashed_touchdown` with touchdown speeds inside the limits failed one of them)."""
 
     outcome: Sequence[str | None]
     center_distance_m: np.ndarray
     time_s: np.ndarray
     window_s: np.ndarray
     touchdown_mps: np.ndarray
+    settle: np.ndarray
     lander: str
     degrade: str
     task_version: int
@@ -193,11 +196,14 @@ def _landing_fields(landing: Landing, i: int) -> dict[str, object]:
         value = float(values[i])
         return math.nan if outcome is None else (None if math.isnan(value) else value)
 
+    feet = measured(landing.settle[:, 0])  # a count where measured
     return {
         "center_distance_m": measured(landing.center_distance_m),
         "time_s": measured(landing.time_s),
         "touchdown_vertical_mps": measured(landing.touchdown_mps[:, 0]),
         "touchdown_horizontal_mps": measured(landing.touchdown_mps[:, 1]),
+        "settle_feet_on_pad": feet if feet is None or math.isnan(feet) else int(feet),
+        "settle_tilt_deg": measured(np.degrees(landing.settle[:, 1])),
         "landed": None if outcome is None else outcome == "landed",
         "outcome": outcome,
         "task_version": int(landing.task_version),

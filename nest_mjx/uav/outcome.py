@@ -12,7 +12,8 @@ touchdown speed are caught at the step they happen. Rules (`LandingTask`), first
 5. lost (before first contact): the marker unseen for over `lost_unseen_s`, or the UAV
    over `lost_distance` from the pad centre;
 6. timed_out: no first contact by `timeout_s`.
-An outcome, once decided, stays; `center_distance` (pad frame, at the settle check) and
+An outcome, once decided, stays; `center_distance` (pad frame, at the settle check),
+`settle` (the feet touching the pad and the tilt there: which part of rule 3 failed) and
 `mission_time` (start to first contact) are recorded with it.
 """
 
@@ -69,6 +70,7 @@ class LandingMonitor(NamedTuple):
     last_seen: Array  # () s the marker was last seen
     touchdown_speed: Array  # (2,) speed relative to the pad at first contact: along the normal, across it
     center_distance: Array  # () m, nan until the settle check
+    settle: Array  # (2,) at the settle check: feet touching the pad (of 4), tilt from world up (rad); nan before
     mission_time: Array  # () s, start to first contact, nan before
 
 
@@ -81,6 +83,7 @@ def monitor_init() -> LandingMonitor:
         last_seen=jnp.zeros((), jnp.float32),
         touchdown_speed=jnp.full(2, jnp.nan, jnp.float32),
         center_distance=nan,
+        settle=jnp.full(2, jnp.nan, jnp.float32),
         mission_time=nan,
     )
 
@@ -115,7 +118,8 @@ def monitor_update(monitor: LandingMonitor, truth: LandingTruth, task: LandingTa
     contact_time = jnp.where(first, truth.time, monitor.contact_time)
     last_seen = jnp.where(truth.marker_seen, truth.time, monitor.last_seen)
     settled = truth.time >= contact_time + task.settle_s - 1e-4
-    upright = tilt(truth.uav_quat) < math.radians(task.upright_deg)
+    uav_tilt = tilt(truth.uav_quat)
+    upright = uav_tilt < math.radians(task.upright_deg)
     flying = jnp.isinf(contact_time)
     far = jnp.linalg.norm(truth.uav_pos - truth.pad_pos) > task.lost_distance
     lost = flying & ((truth.time - last_seen > task.lost_unseen_s) | far)
@@ -145,6 +149,8 @@ def monitor_update(monitor: LandingMonitor, truth: LandingTruth, task: LandingTa
         center_distance=jnp.where(
             decided_now & settled, center_distance(truth.uav_pos, truth.pad_pos, truth.pad_rot), monitor.center_distance
         ),
+        settle=jnp.where(decided_now & settled, jnp.stack([jnp.sum(touching).astype(jnp.float32), uav_tilt]),
+                         monitor.settle),
         mission_time=keep(jnp.where(flying, jnp.nan, contact_time), monitor.mission_time),
     )
 
