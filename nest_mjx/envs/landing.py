@@ -23,7 +23,7 @@ minus UAV centre and `rel_vel` UAV minus pad velocity, both in the UAV's true he
 frame; `pad_vel` world; `distance` to the standing point over the pad), `teacher` (the
 scripted lander's action on that truth: a label for training aids), `degradation`
 (the episode's draw), `pad_rays` (rays of each modality on the pad), `outcome`
-(`LandingOutcome`), `center_distance`, `mission_time`, `touchdown_speed`, `time` (s
+(`LandingOutcome`), `center_distance`, `mission_time`, `touchdown_speed`, `settle`, `time` (s
 since the start), `task_version`, `nonfinite` (sticky: the physics went non-finite in
 this episode; it ends the episode, the observation is zeroed, and it is never scored).
 
