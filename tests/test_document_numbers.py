@@ -296,6 +296,7 @@ STABILISER_ROWS = {
     ("1000 per sea state", "sac, 2-minute power-on retrain (not shipped)"): "h200-stabiliser-poweron-2min/trials1000_sac.json.gz",
     **{("the paper's 15", c): f"cpu-paper-trials-tuned/{c}.json" for c in ("pid_ff", "pid", "feedforward")},
     ("the paper's 15", "sac, shipped `weights/stabiliser.npz`"): "cpu-paper-trials-tuned/sac.json",
+    ("the paper's 15", "sac, 3-minute retrain learning from 40 s on (not shipped)"): "h100-stabiliser-learnafter-3min/paper_sac.json",
 }
 
 
