@@ -24,7 +24,10 @@ the simulator's truth; a pure function of (state, estimate, command), run at 200
    (a leaky count: the evidence flickers on a heaving pad and while the motors lag a
    thrust cut), the collective
    goes to its minimum, the torques to zero and the integrators are reset: the UAV sits
-   on the pad instead of fighting it. A climb command ends it.
+   on the pad instead of fighting it. Any command other than a descent (a climb, a hold,
+   a horizontal move) lets the count fall, and the cascade flies again at most `contact_s` later
+   (PX4 stays landed until a takeoff; BENCHMARKS.md, "Training the lander", says what
+   that costs a lander that moves after touchdown).
 The controller knows its own airframe (`QuadrotorParams`: mass, inertia, allocation),
 as a tuned autopilot does; what it never knows is the state it is in.
 """
