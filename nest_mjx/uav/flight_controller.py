@@ -26,8 +26,8 @@ the simulator's truth; a pure function of (state, estimate, command), run at 200
    goes to its minimum, the torques to zero and the integrators are reset: the UAV sits
    on the pad instead of fighting it. Any command other than a descent (a climb, a hold,
    a horizontal move) lets the count fall, and the cascade flies again at most `contact_s` later
-   (PX4 stays landed until a takeoff; BENCHMARKS.md, "Training the lander", says what
-   that costs a lander that moves after touchdown).
+   (PX4 stays landed until a takeoff; a latch until a climb changed none of the learned
+   lander's paper-trial outcomes: BENCHMARKS.md, "Training the lander").
 The controller knows its own airframe (`QuadrotorParams`: mass, inertia, allocation),
 as a tuned autopilot does; what it never knows is the state it is in.
 """
