@@ -85,22 +85,22 @@ def main() -> None:
     parser.add_argument("--backends", nargs="+", choices=BACKENDS, default=["jax"])
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    sim = Simulator()
-    cfg, model = sim.config, sim.model
+    sims = {backend: Simulator(SimConfig(backend=backend)) for backend in args.backends}
+    first = next(iter(sims.values()))  # the model and its settings are every backend's
+    cfg, model = first.config, first.model
     settings = {
         "device": jax.devices()[0].device_kind,
         "timestep_s": cfg.vessel.timestep,
         "substeps_per_control_step": cfg.substeps,
         "hydrostatics": "every physics step",
-        "hull_triangles": int(sim.hull.faces.shape[0]),
+        "hull_triangles": int(first.hull.faces.shape[0]),
         "wave_grid": f"{cfg.grid.n}x{cfg.grid.n}, heights once per control step",
         "solver": f"Newton, {model.opt.iterations} iterations, {model.opt.ls_iterations} line-search",
         "nv": int(model.nv),
     }
     print(settings)
     rows = []
-    for backend in args.backends:
-        sim = Simulator(SimConfig(backend=backend))
+    for backend, sim in sims.items():
         for batch in args.batches:
             row = bench(sim, batch, args.steps)
             rows.append(row)

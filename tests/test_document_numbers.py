@@ -377,3 +377,14 @@ def test_the_landing_bench_row_is_its_record() -> None:
         values = [row["compile_s"], row["step_ms"], row["decisions_per_s"],
                   *(100 * row[f"{part}_share"] for part in ("physics", "render", "rest"))]
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
+
+
+def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_script) -> None:
+    """BENCHMARKS.md's per-seed differences of the 3-minute SAC retrain against pid_ff are `bench/paired_trials.py`'s."""
+    bench = load_script("bench/paired_trials.py", "paired_trials_for_benchmarks")
+    records = ROOT / "bench" / "results"
+    rows = bench.paired(bench.load(records / "h100-stabiliser-learnafter-3min/trials1000_sac.json.gz"),
+                        bench.load(records / "h200-trials1000-tuned/trials1000_pid_ff.json.gz"))
+    pattern = (rf"better in calm seas \({NUMBER} \+- {NUMBER} deg\) and worse in moderate \({NUMBER} \+- {NUMBER}\) and "
+               rf"rough \({NUMBER} \+- {NUMBER}\) ones")
+    _check("BENCHMARKS.md", pattern, [x for s in PRESETS for x in (rows[s]["mean_deg"], rows[s]["ci95_deg"])])
