@@ -199,12 +199,14 @@ def git_commit(folder: str = ROOT) -> tuple[str | None, bool | None]:
 
 def policy_stabiliser(policy):
     """The policy as a stabiliser of the simulator: the only place agents meets nest_mjx here."""
-    from agents.jax_policy import apply_policy, policy_params
+    import jax.numpy as jnp
+
+    from agents.jax_policy import policy_params, policy_step
     from nest_mjx.control.stabilisers import make_policy_stabiliser
 
     params, activation = policy_params(policy)
-    act = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
-    return act, params, ()
+    act = make_policy_stabiliser(lambda p, obs, memory: policy_step(p, obs, memory, activation))
+    return act, params, (() if policy.base is None else jnp.asarray(policy.initial_memory()))
 
 
 def main(argv: list[str] | None = None) -> int:

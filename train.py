@@ -40,7 +40,7 @@ from typing import IO, Any, NamedTuple
 from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
-from nest_mjx.cli import (SENSOR_SUITE_NAMES, OneLineParser, finite_float, nonnegative_float, positive_float,
+from nest_mjx.cli import (RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float, nonnegative_float, positive_float,
                           positive_int, seed, use_compilation_cache)
 
 
@@ -92,13 +92,14 @@ def default_size(agent: str, gpu: bool) -> tuple[int, Callable[[int], int]]:
 
 def stabiliser_recipe(settings: dict) -> Recipe:
     """The SAC deck stabiliser on `nest_stabiliser` (settings: sea, envs, steps, seed, episode_steps, sensors,
-    learn_after)."""
+    learn_after, base)."""
     import jax
 
     from agents.export import actor_policy
     from agents.sac import SACConfig
     from agents.sac_train import SACTrainConfig, make_train
-    from nest_mjx.envs.stabiliser import make_training_env
+    from nest_mjx.control.stabilisers import linear_form
+    from nest_mjx.envs.stabiliser import RESIDUAL_SCALE, make_training_env
     from nest_mjx.sensors.settling import WARMUP_S
     from nest_mjx.sensors.suite import SENSOR_SUITES
     from nest_mjx.sharding import divisible
@@ -119,8 +120,9 @@ def stabiliser_recipe(settings: dict) -> Recipe:
         seed=settings["seed"],
         sac=SACConfig(batch_size=batch, init_alpha=0.1, gamma=GAMMA),
     )
+    base = None if settings["base"] == "none" else settings["base"]
     env = make_training_env(settings["sea"], settings["episode_steps"], SimConfig(sensors=SENSOR_SUITES[settings["sensors"]]),
-                            learn_after_s=settings["learn_after"])
+                            learn_after_s=settings["learn_after"], base=base)
     init_fn, epoch_fn = make_train(env, config)
 
     def row(m: dict, elapsed: float) -> dict:
@@ -142,7 +144,10 @@ def stabiliser_recipe(settings: dict) -> Recipe:
 
     def export(state: Any) -> Any:
         ts = state.train_state
-        return actor_policy(ts.actor, ts.normalizer, config.sac.activation, config.sac.obs_clip)
+        if base is None:
+            return actor_policy(ts.actor, ts.normalizer, config.sac.activation, config.sac.obs_clip)
+        return actor_policy(ts.actor, ts.normalizer, config.sac.activation, config.sac.obs_clip, -RESIDUAL_SCALE,
+                            RESIDUAL_SCALE, linear_form(base, env.unwrapped.sim))
 
     return Recipe("stabiliser", config, init_fn, epoch_fn, row, line, export, ("efficacy_pct", "efficacy"),
                   (("efficacy_pct", "training efficacy (%)"),))
@@ -197,7 +202,7 @@ RECIPES = {"stabiliser": stabiliser_recipe, "lander": lander_recipe}
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CHECKPOINT_SECONDS = 120.0  # default wall time between checkpoints (the replay buffer makes them large)
-RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "stabiliser")  # a run keeps them; --resume may only repeat them
+RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "base", "stabiliser")  # a run keeps them; --resume may only repeat them
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SHIPPED_STABILISER = os.path.join(ROOT, "weights", "stabiliser.npz")
 AGENT_CHOICES = (*AGENTS, "all")
@@ -223,6 +228,9 @@ def _parser() -> OneLineParser:
     parser.add_argument("--learn-after", type=nonnegative_float, metavar="S",
                         help="the stabiliser learns only from steps S s or more after its sensors' power-on (default "
                         "40, the trials' warm-up; --resume keeps the run's own)")
+    parser.add_argument("--base", choices=("none", *RESIDUAL_BASES),
+                        help="the stabiliser learns a residual on this tuned baseline's command (default none: it "
+                        "commands the platform itself; --resume keeps the run's own)")
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
     parser.add_argument("--quiet", action="store_true",
@@ -251,6 +259,7 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
     if recorded["agent"] == "stabiliser":
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
         recorded.setdefault("learn_after", 0.0)  # a run from before --learn-after learned from every step
+        recorded.setdefault("base", "none")  # a run from before --base commanded the platform itself
     import jax
 
     if recorded.setdefault("devices", 1) != jax.device_count():  # its envs and replay rows split over that many
@@ -287,7 +296,7 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
 
         learn_after = WARMUP_S if args.learn_after is None else args.learn_after
         return common | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built", "learn_after": learn_after,
-                         "device": jax.devices()[0].device_kind}
+                         "base": args.base or "none", "device": jax.devices()[0].device_kind}
     return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
 
 
@@ -312,6 +321,8 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
         parser.error(f"--sensors {args.sensors} is the stabiliser's sensor suite; the lander trains with as-built sensors")
     if args.learn_after is not None and args.agent == "lander":
         parser.error(f"--learn-after {args.learn_after:g} is the stabiliser's; the lander learns from every decision")
+    if args.base is not None and args.agent == "lander":
+        parser.error(f"--base {args.base} is the stabiliser's; the lander lands on --stabiliser's policy file")
     if args.resume and os.path.isfile(os.path.join(args.resume, "config.json")):  # a single agent's run
         settings, folder = _settings(args, parser)
         if args.agent not in (None, settings["agent"]):

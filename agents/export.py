@@ -31,8 +31,10 @@ def actor_policy(
     obs_clip: float,
     action_low: float | jax.Array = -1.0,
     action_high: float | jax.Array = 1.0,
+    base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Policy:
-    """The numpy `Policy` computing the actor's deterministic action for raw observations."""
+    """The numpy `Policy` computing the actor's deterministic action for raw observations (a residual on the linear
+    base controller `base` = (A, B, C) of `agents.inference`'s format, if given)."""
     layers = [*actor["torso"], actor["mean"]]
     return Policy.from_parts(
         weights=[_f32(layer["w"]) for layer in layers],
@@ -43,6 +45,7 @@ def actor_policy(
         obs_clip=float(obs_clip),
         action_low=_f32(action_low),
         action_high=_f32(action_high),
+        base=base,
     )
 
 

@@ -17,6 +17,15 @@ Keys (FORMAT_VERSION 1):
 action = low + (tanh(mlp(clip((obs - mean) / std, +-clip))) + 1) (high - low) / 2,
 the activation between layers and none after the last: the actor's deterministic
 action, rescaled from (-1, 1) to [low, high]. Computation is float32.
+
+Optional, together: a linear base controller the action is a residual on (a policy
+trained as a correction to a tuned baseline, e.g. `pid_ff`), with an integrator memory z:
+    base_obs_gain       float32 (action_dim, obs_dim)    A
+    base_memory_gain    float32 (action_dim, memory_dim) B
+    base_integrator     float32 (memory_dim, obs_dim)    C
+    z' = z + C obs;  command = clip(clip(A obs + B z', +-1) + action, +-1)
+(`base_command`, written once over an array module for numpy and jax.numpy). Without
+them the command is the action and there is no memory. `Policy.step` computes the command.
 """
 
 import os
@@ -39,6 +48,15 @@ ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 
 _HEADER = ("format_version", "activation", "layer_sizes")
 _FIELDS = ("obs_mean", "obs_std", "obs_clip", "action_low", "action_high")
+_BASE = ("base_obs_gain", "base_memory_gain", "base_integrator")
+
+
+def base_command(xp, gains: Sequence, obs, memory) -> tuple:
+    """(the base controller's command in [-1, 1] (..., action_dim), its next memory (..., memory_dim)) for raw
+    observations (..., obs_dim): gains = (A, B, C) of the format above, xp numpy or jax.numpy."""
+    obs_gain, memory_gain, integrator = gains
+    memory = memory + xp.matmul(obs, integrator.T)
+    return xp.clip(xp.matmul(obs, obs_gain.T) + xp.matmul(memory, memory_gain.T), -1.0, 1.0), memory
 
 
 class Policy:
@@ -55,6 +73,8 @@ class Policy:
         self.action_low, self.action_high = self.arrays["action_low"], self.arrays["action_high"]
         self.activation = str(self.arrays["activation"])
         self.obs_dim, self.action_dim = int(self.arrays["layer_sizes"][0]), int(self.arrays["layer_sizes"][-1])
+        self.base = tuple(self.arrays[k] for k in _BASE) if _BASE[0] in self.arrays else None
+        self.memory_dim = 0 if self.base is None else self.base[2].shape[0]
 
     @classmethod
     def from_parts(
@@ -67,8 +87,10 @@ class Policy:
         obs_clip: float,
         action_low: np.ndarray,
         action_high: np.ndarray,
+        base: Sequence[np.ndarray] | None = None,
     ) -> "Policy":
-        """From layer weights (fan_in, fan_out) and biases, normaliser and action bounds (broadcast to action_dim)."""
+        """From layer weights (fan_in, fan_out) and biases, normaliser and action bounds (broadcast to action_dim),
+        and optionally the base controller's (A, B, C) the action is a residual on."""
         sizes = [np.shape(weights[0])[0], *(np.shape(w)[1] for w in weights)]
         arrays = {f"w{i}": np.asarray(w) for i, w in enumerate(weights)}
         arrays |= {f"b{i}": np.asarray(b) for i, b in enumerate(biases)}
@@ -84,6 +106,7 @@ class Policy:
                 "action_low": np.broadcast_to(action_low, sizes[-1:]),
                 "action_high": np.broadcast_to(action_high, sizes[-1:]),
             }
+            | ({} if base is None else {k: np.asarray(g) for k, g in zip(_BASE, base)})
         )
 
     @classmethod
@@ -99,9 +122,23 @@ class Policy:
         """Write the policy file (numpy .npz, no pickled objects)."""
         np.savez(path, **self.arrays)
 
+    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
+        """The base controller's memory at power-on (batch_shape + (memory_dim,)), zeros; empty without a base."""
+        return np.zeros((*batch_shape, self.memory_dim), np.float32)
+
+    def step(self, obs: np.ndarray, memory: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the command(s) to send, the next memory) for observation(s) (..., obs_dim) and the memory (...,
+        memory_dim) the last step returned (`initial_memory()` at power-on): the action, on the base if there is one."""
+        action = self(obs)
+        if self.base is None:
+            return action, memory
+        base, memory = base_command(np, self.base, np.asarray(obs, np.float32), np.asarray(memory, np.float32))
+        return np.clip(base + action, np.float32(-1.0), np.float32(1.0)), memory
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Action(s) for one observation (obs_dim,) or a batch (..., obs_dim); TypeError if it is not real numbers,
-        ValueError if it has another shape or a non-finite value (a NaN would pass the clip and come out an action)."""
+        """The network's action(s) for one observation (obs_dim,) or a batch (..., obs_dim) (with a base, the
+        residual; `step` gives the command); TypeError if it is not real numbers, ValueError if it has another
+        shape or a non-finite value (a NaN would pass the clip and come out an action)."""
         try:
             obs = np.asarray(obs)
         except ValueError as err:  # a ragged nesting of sequences
@@ -166,7 +203,11 @@ def _validated(arrays: Mapping[str, np.ndarray], where: str) -> dict[str, np.nda
         fail(f"layer_sizes must be >= 2 positive integers, got {sizes!r}")
     n = len(sizes) - 1
     expected = {*_HEADER, *_FIELDS, *(f"{p}{i}" for i in range(n) for p in "wb")}
+    based = any(k in arrays for k in _BASE)
+    expected |= set(_BASE) if based else set()
     missing, extra = sorted(expected - arrays.keys()), sorted(arrays.keys() - expected)
+    if missing and based and set(missing) <= set(_BASE):
+        fail(f"missing key(s) {missing} (a base controller needs all of {list(_BASE)})")
     if missing:
         fail(f"missing key(s) {missing} (layer_sizes {sizes.tolist()} needs {n} layers)")
     if extra:
@@ -180,6 +221,10 @@ def _validated(arrays: Mapping[str, np.ndarray], where: str) -> dict[str, np.nda
     shapes |= {f"b{i}": (int(sizes[i + 1]),) for i in range(n)}
     shapes |= {"obs_mean": (obs_dim,), "obs_std": (obs_dim,), "obs_clip": ()}
     shapes |= {"action_low": (action_dim,), "action_high": (action_dim,)}
+    if based:
+        memory_dim = (np.shape(arrays["base_integrator"]) or (0,))[0]
+        shapes |= {"base_obs_gain": (action_dim, obs_dim), "base_memory_gain": (action_dim, memory_dim),
+                   "base_integrator": (memory_dim, obs_dim)}
     out = {k: np.asarray(arrays[k]) for k in _HEADER}
     for key, shape in shapes.items():
         value = np.asarray(arrays[key])

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from agents.networks import ACTIVATIONS
-from agents.inference import Policy
+from agents.inference import Policy, base_command
 from agents.lander_inference import LanderPolicy, LanderSpec, lander_logits
 
 
@@ -32,6 +32,7 @@ class PolicyParams(NamedTuple):
     obs_clip: jax.Array
     action_low: jax.Array
     action_high: jax.Array
+    base: tuple[jax.Array, jax.Array, jax.Array] | None = None  # (A, B, C) of a residual policy's base controller
 
 
 def policy_params(policy: Policy) -> tuple[PolicyParams, str]:
@@ -45,6 +46,7 @@ def policy_params(policy: Policy) -> tuple[PolicyParams, str]:
         obs_clip=as_jax(policy.obs_clip),
         action_low=as_jax(policy.action_low),
         action_high=as_jax(policy.action_high),
+        base=None if policy.base is None else tuple(as_jax(g) for g in policy.base),
     )
     return params, policy.activation
 
@@ -61,6 +63,16 @@ def apply_policy(params: PolicyParams, obs: jax.Array, activation: str) -> jax.A
     return params.action_low + (unit + 1.0) * 0.5 * (params.action_high - params.action_low)
 
 
+def policy_step(params: PolicyParams, obs: jax.Array, memory: jax.Array, activation: str) -> tuple[jax.Array, jax.Array]:
+    """(the command(s), the next memory): `agents.inference.Policy.step` in jax.numpy, full float32."""
+    action = apply_policy(params, obs, activation)
+    if params.base is None:
+        return action, memory
+    with jax.default_matmul_precision("highest"):
+        base, memory = base_command(jnp, params.base, obs, memory)
+    return jnp.clip(base + action, -1.0, 1.0), memory
+
+
 def lander_action(params: Mapping[str, jax.Array], obs: Mapping[str, jax.Array], spec: LanderSpec) -> jax.Array:
     """The greedy action ids (...) of a lander file's weights (as jax arrays) for (batched) observations, full float32."""
     with jax.default_matmul_precision("highest"):
@@ -73,4 +85,4 @@ def lander_actor(lander: LanderPolicy) -> Callable[[Mapping[str, jax.Array]], ja
     return lambda obs: lander_action(params, obs, lander.spec)
 
 
-__all__ = ["PolicyParams", "apply_policy", "lander_action", "lander_actor", "policy_params"]
+__all__ = ["PolicyParams", "apply_policy", "lander_action", "lander_actor", "policy_params", "policy_step"]

@@ -16,6 +16,7 @@ log="$out/session.log"
 policy="$out/mixed/policy.npz"
 [ -f "$policy" ] || policy=weights/stabiliser.npz
 controllers="locked pid feedforward pid_ff sac"
+train_flags=${TRAIN_FLAGS:-}  # (env TRAIN_FLAGS) more train.py flags for the stabiliser, e.g. "--base pid_ff"
 active=${ACTIVE:-sac pid_ff feedforward pid}  # (env ACTIVE overrides) every run reports its own deck tilt, so locked's table adds nothing at 1000
 step() {  # step SECONDS NAME CMD... : run one stage under a time limit, logged
     local limit=$1 name=$2; shift 2
@@ -40,7 +41,7 @@ for stage in $stages; do
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
-            step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" train python3 train.py --agent stabiliser --sea mixed --max-minutes "$minutes" --out "$out/mixed"
+            step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" train python3 train.py --agent stabiliser --sea mixed --max-minutes "$minutes" --out "$out/mixed" $train_flags
             rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt"
             policy="$out/mixed/policy.npz" ;;
         lander)

@@ -31,6 +31,14 @@ SCRIPT = textwrap.dedent(
     assert np.all(np.abs(batch) <= 0.2)
     np.testing.assert_allclose(policy(obs[3]), batch[3], rtol=1e-6)
 
+    base = (rng.normal(size=(2, 10)), -np.eye(2), np.eye(2, 10, 4) * 0.02)  # a residual on a linear base
+    Policy.from_parts(weights, biases, "relu", np.zeros(10), np.ones(10), 5.0, -0.2, 0.2, base).save(sys.argv[1])
+    residual = Policy.load(sys.argv[1])
+    memory = residual.initial_memory((32,))
+    for _ in range(3):
+        command, memory = residual.step(obs, memory)
+    assert command.shape == memory.shape == (32, 2) and np.all(np.abs(command) <= 1.0) and np.any(memory != 0.0)
+
     from agents.inference import load_lander
     from agents.lander_inference import LanderPolicy, LanderSpec, weight_shapes
 
@@ -126,3 +134,36 @@ def test_the_shipped_weights_load_through_inference_with_the_papers_architecture
     up[:, 4] += np.deg2rad(3.0)
     down[:, 4] -= np.deg2rad(3.0)
     assert float(np.mean(policy(up)[:, 0] - policy(down)[:, 0])) < -0.5
+
+
+def test_a_residual_policy_steps_alike_in_numpy_and_jax(tmp_path):
+    """A residual file (the shipped network on the tuned pid_ff's linear form) gives the same commands and base
+    memory in `Policy.step` and `agents.jax_policy.policy_step` over a sequence of real observations; a file with
+    part of a base is refused in one line."""
+    import jax
+    import jax.numpy as jnp
+    import pytest
+
+    from agents.inference import Policy
+    from agents.jax_policy import policy_params, policy_step
+    from nest_mjx.control.stabilisers import linear_form
+    from nest_mjx.evaluation.trials import default_simulator
+
+    shipped = Policy.load(str(SHIPPED))
+    arrays = shipped.arrays | dict(zip(("base_obs_gain", "base_memory_gain", "base_integrator"),
+                                       linear_form("pid_ff", default_simulator())))
+    Policy(arrays).save(str(tmp_path / "residual.npz"))
+    policy = Policy.load(str(tmp_path / "residual.npz"))
+    obs = _observation_batch(policy)[:384].reshape(32, 12, 10)  # 12 steps of a batch of 32
+    params, activation = policy_params(policy)
+    step = jax.jit(lambda p, o, m: policy_step(p, o, m, activation))
+    m_numpy = m_jax = policy.initial_memory((obs.shape[0],))
+    for t in range(obs.shape[1]):
+        c_numpy, m_numpy = policy.step(obs[:, t], m_numpy)
+        c_jax, m_jax = step(params, jnp.asarray(obs[:, t]), jnp.asarray(m_jax))
+        assert float(np.abs(np.asarray(c_jax) - c_numpy).max()) <= 1e-5
+        np.testing.assert_allclose(np.asarray(m_jax), m_numpy, atol=1e-6)
+    assert np.abs(c_numpy - policy(obs[:, -1])).max() > 0.05  # the base adds to the network's action
+    broken = {k: v for k, v in arrays.items() if k != "base_integrator"}
+    with pytest.raises(ValueError, match="base controller needs all"):
+        Policy(broken)

@@ -24,7 +24,7 @@ from nest_mjx.control.landers import (
     ACTION_IDS, DEAD_RECKON_S, full_view_height, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init,
     vessel_offset,
 )
-from nest_mjx.envs.landing import LANDED_BONUS, TOUCHDOWN_WEIGHT, NestLandingEnv, approach_potential, landing_reward
+from nest_mjx.envs.landing import LANDED_BONUS, OFFSET_WEIGHT, TOUCHDOWN_WEIGHT, NestLandingEnv, approach_potential, landing_reward
 from nest_mjx.rendering import RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.rotations import rpy_from_quat
 from nest_mjx.uav.outcome import LandingOutcome
@@ -148,7 +148,8 @@ def _info(outcome: LandingOutcome, offset: tuple[float, float, float], touchdown
 
 def test_the_reward_charges_the_touchdown_speed_once_at_first_contact():
     """Progress alone in flight; at first contact the squared speeds over the task's limits cost TOUCHDOWN_WEIGHT
-    each (a softer touchdown pays more), never again after it; the landing's bonus when it is decided."""
+    each (a softer touchdown pays more) and the squared offset over the pad's radius OFFSET_WEIGHT, never again
+    after it; the landing's bonus when it is decided."""
     task = LandingTask()
     high, low = _info(LandingOutcome.FLYING, (0.3, 0.0, -2.0), None), _info(LandingOutcome.FLYING, (0.1, 0.0, -1.0), None)
     progress = float(approach_potential(high["truth"]) - approach_potential(low["truth"]))
@@ -160,6 +161,9 @@ def test_the_reward_charges_the_touchdown_speed_once_at_first_contact():
         assert step == pytest.approx(-cost, rel=1e-6)
         settled = _info(LandingOutcome.LANDED, (0.0, 0.0, -0.1), speed)
         assert float(landing_reward(contact, settled, task)) == pytest.approx(LANDED_BONUS)
+    rim = _info(LandingOutcome.FLYING, (0.3, 0.4, -0.1), (0.0, 0.0))  # 0.5 m out: on the pad's rim, no speed
+    step = float(landing_reward(low, rim, task)) - float(approach_potential(low["truth"]) - approach_potential(rim["truth"]))
+    assert step == pytest.approx(-OFFSET_WEIGHT * (0.5 / task.pad_radius) ** 2, rel=1e-6)
     assert 2 * TOUCHDOWN_WEIGHT < LANDED_BONUS  # a landing at the limits still pays
 
 

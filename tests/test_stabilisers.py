@@ -21,10 +21,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents.inference import Policy
-from agents.jax_policy import apply_policy, policy_params
+from agents.inference import Policy, base_command
+from eval import policy_stabiliser
 from nest_mjx.rotations import mat_from_rpy
-from nest_mjx.control.stabilisers import baseline, levelling_setpoint, make_policy_stabiliser, side_by_side
+from nest_mjx.control.stabilisers import StabiliserObs, baseline, levelling_setpoint, linear_form, side_by_side
 from nest_mjx.sim.low_level import Command
 from nest_mjx.evaluation import trials
 from nest_mjx.evaluation.trials import default_simulator, rollout_metrics_jit, run_trials, sea_states
@@ -53,10 +53,8 @@ def _swing(params, obs, step):
 def _switch(sim):
     """(one stabiliser that is (*CONTROLLERS, SWING)[i] by its per-env parameter i, its memory): the baselines at their
     tuned defaults, sac the shipped weights/stabiliser.npz (`side_by_side`)."""
-    params, activation = policy_params(Policy.load(str(ROOT / "weights" / "stabiliser.npz")))
-    sac = make_policy_stabiliser(lambda p, obs: apply_policy(p, obs, activation))
-    return side_by_side([baseline(name, sim) for name in CONTROLLERS[:-1]]
-                        + [(sac, params, ()), (_swing, (), jnp.zeros((), jnp.int32))])
+    sac = policy_stabiliser(Policy.load(str(ROOT / "weights" / "stabiliser.npz")))
+    return side_by_side([baseline(name, sim) for name in CONTROLLERS[:-1]] + [sac, (_swing, (), jnp.zeros((), jnp.int32))])
 
 
 @pytest.fixture(scope="module")
@@ -180,3 +178,24 @@ def test_levelling_setpoint_cancels_vessel_attitude() -> None:
     # The plate normal is world up, up to the linkage's parasitic yaw (second order, ~1e-4 rad here).
     assert float(jnp.abs(plate[:2, 2]).max()) < 1e-3
     assert float(jnp.abs(mat_from_rpy(vessel[0], vessel[1], 0.0)[:2, 2]).max()) > 0.04
+
+
+@pytest.mark.parametrize("name", ["pid", "pid_ff"])
+def test_the_linear_form_commands_what_the_baseline_does(name: str) -> None:
+    """The (A, B, C) a residual policy's file holds for its base, run by `agents.inference.base_command` in numpy,
+    gives the jax baseline's commands and integral over 60 steps of random observations, clipped ones included."""
+    sim = default_simulator()
+    fn, gains, integral = baseline(name, sim)
+    form = linear_form(name, sim)
+    rng = np.random.default_rng(3)
+    memory = np.zeros(2, np.float32)
+    clipped = 0
+    for _ in range(60):
+        parts = rng.normal(size=(6, 2)) * np.array([[0.05], [0.15], [0.01], [0.05], [0.02], [0.3]]).astype(np.float32)
+        obs = StabiliserObs(*map(jnp.asarray, parts))
+        command, integral = fn(gains, obs, integral)
+        expected, memory = base_command(np, form, np.asarray(obs.vector()), memory)
+        np.testing.assert_allclose(expected, np.asarray(command.platform_rate), atol=2e-5)
+        np.testing.assert_allclose(memory, np.asarray(integral), atol=1e-6)
+        clipped += int(np.any(np.abs(expected) == 1.0))
+    assert 0 < clipped < 60  # both sides of the clip were compared

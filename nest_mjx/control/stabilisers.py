@@ -29,6 +29,7 @@ from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from nest_mjx.rotations import mat_from_rpy, rpy_from_mat
 from nest_mjx.sim.simulator import Command, SimState, Simulator
@@ -46,7 +47,15 @@ class StabiliserObs(NamedTuple):
 
     def vector(self) -> jax.Array:
         """The paper's 10-component observation."""
-        return jnp.concatenate([self.vessel_rp, self.vessel_rates, self.platform_rp, self.platform_rates, self.error])
+        return jnp.concatenate([getattr(self, name) for name in VECTOR_FIELDS])
+
+
+VECTOR_FIELDS = ("vessel_rp", "vessel_rates", "platform_rp", "platform_rates", "error")  # the vector's (2,) parts, in order
+
+
+def _in_vector(name: str) -> slice:
+    i = VECTOR_FIELDS.index(name)
+    return slice(2 * i, 2 * i + 2)
 
 
 def observe_one(sim: Simulator, state: SimState) -> StabiliserObs:
@@ -199,6 +208,26 @@ def make_pid_ff(max_rate: float, dt: float) -> Stabiliser:
     return pid_ff
 
 
+def linear_form(name: str, sim: Simulator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tuned `pid` or `pid_ff` as the linear controller with an integrator that a residual policy's file holds
+    (`agents.inference`, base keys): (A (2, 10), B (2, 2), C (2, 10)) over the observation vector, so that
+    z' = z + C obs and command = clip(A obs + B z', +-1) is the baseline's command and z its integral.
+    `tests/test_stabilisers.py` holds the two to the same commands."""
+    max_rate, dt = sim.config.low_level.max_rate, sim.config.control_dt
+    if name not in ("pid", "pid_ff"):
+        raise ValueError(f"no linear form for {name!r}; choose pid or pid_ff")
+    gains = PidGains() if name == "pid" else PidFfGains()
+    ff = gains.ff if name == "pid_ff" else 0.0
+    eye = np.eye(2, dtype=np.float64)
+    obs_gain, integrator = np.zeros((2, 10)), np.zeros((2, 10))
+    obs_gain[:, _in_vector("vessel_rates")] = -ff * eye
+    obs_gain[:, _in_vector("platform_rp")] = -gains.kp * eye
+    obs_gain[:, _in_vector("platform_rates")] = -gains.kd * eye
+    integrator[:, _in_vector("platform_rp")] = dt * eye
+    as_f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
+    return as_f32(obs_gain / max_rate), as_f32(-gains.ki / max_rate * eye), as_f32(integrator)
+
+
 def levelling_setpoint(vessel_rp: jax.Array) -> jax.Array:
     """Deck-relative (roll, pitch) that levels the plate on a vessel at (roll, pitch)."""
     vessel = mat_from_rpy(vessel_rp[0], vessel_rp[1], 0.0)
@@ -218,11 +247,13 @@ def make_feedforward(max_rate: float, dt: float) -> Stabiliser:
     return feedforward
 
 
-def make_policy_stabiliser(act: Callable[[Any, jax.Array], jax.Array]) -> Stabiliser:
-    """A learned policy as a stabiliser: `act(params, obs_vector (10,)) -> action (2,)` in [-1, 1]."""
+def make_policy_stabiliser(step: Callable[[Any, jax.Array, Any], tuple[jax.Array, Any]]) -> Stabiliser:
+    """A learned policy as a stabiliser: `step(params, obs_vector (10,), memory) -> (command (2,), memory)`, the
+    command in [-1, 1] (`agents.jax_policy.policy_step`: a residual policy's memory is its base's integral)."""
 
     def policy(params: Any, obs: StabiliserObs, memory: Any) -> tuple[Command, Any]:
-        return Command(jnp.clip(act(params, obs.vector()), -1.0, 1.0), jnp.ones((), jnp.float32)), memory
+        command, memory = step(params, obs.vector(), memory)
+        return Command(jnp.clip(command, -1.0, 1.0), jnp.ones((), jnp.float32)), memory
 
     return policy
 
@@ -265,6 +296,7 @@ __all__ = [
     "baseline",
     "closed_loop",
     "levelling_setpoint",
+    "linear_form",
     "locked",
     "make_feedforward",
     "make_pid",
@@ -274,4 +306,5 @@ __all__ = [
     "side_by_side",
     "observe_one",
     "tuned_gains_record",
+    "VECTOR_FIELDS",
 ]

@@ -35,7 +35,9 @@ most at every start of the task's box, is not what pays), plus 10 when the episo
 ends crashed (water, hull, touchdown), -5 when lost or timed out; at first contact, minus
 `TOUCHDOWN_WEIGHT` x the sum of the squared touchdown speeds relative to the pad over the
 task's limits (along the pad normal, across it), so that a soft touchdown pays before a hard
-one crashes; 0 on a non-finite step. done: the outcome is decided, or the physics went non-finite.
+one crashes, and `OFFSET_WEIGHT` x the squared horizontal offset from the pad's centre over its
+radius (at the end of the decision that touched: the learned lander's failures set down near
+the rim, where a foot misses the pad or the UAV tips over it); 0 on a non-finite step. done: the outcome is decided, or the physics went non-finite.
 
 Reset: a sea state from the band (as `nest_stabiliser`), the hull settled on the local
 surface, `warmup_s` of the stabiliser running (the UAV parked `PARKED` high, held at rest,
@@ -80,6 +82,7 @@ HORIZONTAL_WEIGHT = 3.0  # the approach potential's weight on the horizontal off
 #: at first contact, minus this x the sum of the squared touchdown speeds over the task's limits: a touchdown at both
 #: limits costs 8 of the landing's 10, a 0.4 m/s descent onto a still pad 0.64 (module docstring; chosen, not tuned)
 TOUCHDOWN_WEIGHT = 4.0
+OFFSET_WEIGHT = 4.0  # chosen like TOUCHDOWN_WEIGHT, not tuned: a touchdown at the rim costs 4 of the landing's 10
 _CRASHED = (LandingOutcome.CRASHED_WATER, LandingOutcome.CRASHED_HULL, LandingOutcome.CRASHED_TOUCHDOWN)
 
 
@@ -263,7 +266,7 @@ class NestLandingEnv(Env):
 
 def landing_reward(before: dict, after: dict, task: LandingTask) -> jax.Array:
     """One decision's reward from the env's info before and after it: progress toward the standing point, the
-    touchdown's speed at first contact and the ending's bonus or penalty (module docstring)."""
+    touchdown's speed and offset at first contact and the ending's bonus or penalty (module docstring)."""
     ended = (before["outcome"] == LandingOutcome.FLYING) & (after["outcome"] != LandingOutcome.FLYING)
     outcome = after["outcome"]
     crashed = jnp.isin(outcome, jnp.asarray([int(c) for c in _CRASHED]))
@@ -271,7 +274,9 @@ def landing_reward(before: dict, after: dict, task: LandingTask) -> jax.Array:
     progress = approach_potential(before["truth"]) - approach_potential(after["truth"])
     touched = jnp.isnan(before["touchdown_speed"][0]) & ~jnp.isnan(after["touchdown_speed"][0])
     limits = jnp.asarray([task.touchdown_vertical, task.touchdown_horizontal])
-    touchdown = -TOUCHDOWN_WEIGHT * jnp.sum((jnp.nan_to_num(after["touchdown_speed"]) / limits) ** 2)
+    speed_cost = TOUCHDOWN_WEIGHT * jnp.sum((jnp.nan_to_num(after["touchdown_speed"]) / limits) ** 2)
+    offset_cost = OFFSET_WEIGHT * jnp.sum(after["truth"]["pad_offset"][:2] ** 2) / task.pad_radius**2
+    touchdown = -(speed_cost + offset_cost)
     return progress + jnp.where(ended, ending, 0.0) + jnp.where(touched, touchdown, 0.0)
 
 
@@ -283,4 +288,4 @@ def approach_potential(truth: dict[str, jax.Array]) -> jax.Array:
 
 register_environment("nest_landing", NestLandingEnv)
 
-__all__ = ["HORIZONTAL_WEIGHT", "TOUCHDOWN_WEIGHT", "LandingState", "NestLandingEnv", "approach_potential", "landing_reward"]
+__all__ = ["HORIZONTAL_WEIGHT", "OFFSET_WEIGHT", "TOUCHDOWN_WEIGHT", "LandingState", "NestLandingEnv", "approach_potential", "landing_reward"]

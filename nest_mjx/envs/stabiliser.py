@@ -21,7 +21,13 @@ ground truth (the policy never sees it):
     r = -(Nest tilt / 1 deg) - 0.5 [Nest tilt > 1 deg] - 0.02 |a_t - a_{t-1}|^2
 
 so it pays for a low mean tilt (the paper's efficacy), for time below 1 deg, and a
-little for smooth commands. The logged metrics (`State.metrics`) count only the steps the evaluation
+little for smooth commands (a_t: the command sent to the platform).
+
+`base="pid_ff"` (or "pid") makes the action a residual: the command is the tuned baseline's,
+computed from the same sensor readings (its integral kept in `info["base_memory"]`), plus
+`RESIDUAL_SCALE` x the action, so a zero action is the baseline and learning starts from it
+instead of from an untrained network's commands. The exported file holds the base in linear
+form (`stabilisers.linear_form`), so eval.py and numpy inference run the same composition. The logged metrics (`State.metrics`) count only the steps the evaluation
 scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the tilts are zeroed outside
 it), so the training efficacy is the evaluation's measure and not diluted by the cold start every
 episode begins with. The trainer learns from the same steps by default: until `learn_after_s`
@@ -46,13 +52,17 @@ from brax.envs.base import Env, State
 from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 
 from nest_mjx.sim.simulator import Command, SimConfig, Simulator
-from nest_mjx.control.stabilisers import observe_one
+from nest_mjx.cli import RESIDUAL_BASES
+from nest_mjx.control.stabilisers import baseline, observe_one
 from nest_mjx.envs.autoreset import FreshSeaAutoReset, StaggeredEpisodes
 from nest_mjx.sensors.settling import WARMUP_S
 from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
 ONE_DEG = float(jnp.deg2rad(1.0))
+#: A residual policy's reach: its action in [-1, 1] times this is added to the base's command (a share of the
+#: full rate; chosen, not tuned: room to undo the base's largest errors while a zero action is the base itself).
+RESIDUAL_SCALE = 0.25
 DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # training seas' direction band, deg (waves.sea_state convention)
 
 
@@ -60,14 +70,18 @@ class NestStabiliserEnv(Env):
     """One Nest USV in one sea state of the chosen band; the agent commands platform rates."""
 
     def __init__(self, sea: str = "rough", config: SimConfig = SimConfig(), simulator: Simulator | None = None,
-                 learn_after_s: float = WARMUP_S) -> None:
+                 learn_after_s: float = WARMUP_S, base: str | None = None) -> None:
         if sea not in BANDS:
             raise ValueError(f"unknown sea {sea!r}; choose one of {sorted(BANDS)}")
         if not learn_after_s >= 0.0:
             raise ValueError(f"learn_after_s must be >= 0 s, got {learn_after_s!r}")
+        if base is not None and base not in RESIDUAL_BASES:
+            raise ValueError(f"unknown base {base!r}; choose one of {list(RESIDUAL_BASES)} or None")
         self.sea = sea
         self.learn_after_s = float(learn_after_s)
         self.sim = simulator if simulator is not None else Simulator(config)
+        self.base = base
+        self._base = baseline(base, self.sim) if base is not None else None
 
     @property
     def observation_size(self) -> int:
@@ -92,12 +106,15 @@ class NestStabiliserEnv(Env):
         zero = jnp.zeros((), jnp.float32)
         info = {"rng": k_next, "last_action": jnp.zeros(2, jnp.float32), "nonfinite": jnp.zeros((), bool),
                 "power_on_s": zero, "cold_start": jnp.ones((), bool)}
+        if self._base is not None:
+            info["base_memory"] = self._base[2]
         metrics = {"nest_tilt_deg": zero, "deck_tilt_deg": zero, "below_1deg": zero, "scored": zero}
         return State(pipeline_state=sim_state, obs=obs, reward=zero, done=zero, metrics=metrics, info=info)
 
     def step(self, state: State, action: jax.Array) -> State:
-        """One 20 ms control step with the platform-rate action."""
-        action = jnp.clip(action, -1.0, 1.0)
+        """One 20 ms control step with the platform-rate action (on a base: the base's command plus
+        `RESIDUAL_SCALE` x the action)."""
+        action, base_memory = self._command(state, jnp.clip(action, -1.0, 1.0))
         sim_state = self.sim.step_one(state.pipeline_state, Command(action, jnp.ones((), jnp.float32)))
         deck, nest = self.sim.tilts(sim_state)
         smooth = jnp.sum((action - state.info["last_action"]) ** 2)
@@ -114,6 +131,8 @@ class NestStabiliserEnv(Env):
         }
         info = {**state.info, "last_action": action, "nonfinite": bad, "power_on_s": power_on_s,
                 "cold_start": power_on_s <= self.learn_after_s}
+        if base_memory is not None:
+            info["base_memory"] = base_memory
         return state.replace(
             pipeline_state=sim_state,
             obs=obs,
@@ -123,15 +142,24 @@ class NestStabiliserEnv(Env):
             info=info,
         )
 
+    def _command(self, state: State, action: jax.Array) -> tuple[jax.Array, jax.Array | None]:
+        """(the platform-rate command in [-1, 1], the base's next memory or None): the action itself, or on a base
+        its command from the same sensors the policy read plus the scaled action."""
+        if self._base is None:
+            return action, None
+        fn, gains, _ = self._base
+        command, memory = fn(gains, observe_one(self.sim, state.pipeline_state), state.info["base_memory"])
+        return jnp.clip(command.platform_rate + RESIDUAL_SCALE * action, -1.0, 1.0), memory
+
 
 def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig(), stagger: bool = True,
-                      learn_after_s: float = WARMUP_S) -> Env:
+                      learn_after_s: float = WARMUP_S, base: str | None = None) -> Env:
     """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset, staggered first episodes."""
-    env = FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(NestStabiliserEnv(sea, config, learn_after_s=learn_after_s),
-                                                       episode_steps, 1)))
+    single = NestStabiliserEnv(sea, config, learn_after_s=learn_after_s, base=base)
+    env = FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(single, episode_steps, 1)))
     return StaggeredEpisodes(env, episode_steps) if stagger else env
 
 
 register_environment("nest_stabiliser", NestStabiliserEnv)
 
-__all__ = ["NestStabiliserEnv", "make_training_env"]
+__all__ = ["NestStabiliserEnv", "RESIDUAL_SCALE", "make_training_env"]
