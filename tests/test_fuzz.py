@@ -120,6 +120,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--steps": [600, 1], "--seed": [0, 7], "--out": [str(root / "new-run"), run], "--resume": [run],
         "--max-minutes": [0.5], "--sensors": ["as-built", "ideal"], "--checkpoint-every": [0, 30],
         "--stabiliser": [str(ROOT / "weights" / "stabiliser.npz")], "--quiet": [None], "--learn-after": [0, 2.5],
+        "--base": ["none", "pid_ff"],
     }
     bad = {
         "--agent": ["critic"], "--sea": ["stormy"], "--envs": [0, -3, "1e3", 193, "many"],
@@ -128,7 +129,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--resume": [str(root / "missing"), str(f["file"]), str(root)],
         "--max-minutes": [0, -1, "nan", "inf"], "--sensors": ["perfect"], "--checkpoint-every": [-1, "nan", "soon"],
         "--stabiliser": [str(f["torn"]), str(root / "none.npz")], "--frobnicate": ["1"],
-        "--learn-after": [-1, "nan", "inf", "soon"],
+        "--learn-after": [-1, "nan", "inf", "soon"], "--base": ["feedforward", "sac"],
     }
     return good, bad
 
@@ -137,7 +138,7 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
     """Why these good values make a bad combination on a CPU, or None where they make a run."""
     agent, resume = flags.get("--agent"), flags.get("--resume")
     recorded = {"--sea": "rough", "--envs": 2, "--steps": 600, "--seed": 0, "--sensors": "as-built",
-                "--learn-after": 0}  # the fixture's run predates --learn-after: it learned from every step
+                "--learn-after": 0, "--base": "none"}  # the fixture's run predates --learn-after: it learned from every step
     if resume and any(flags.get(k, v) != v for k, v in recorded.items()):
         return "a flag differs from the resumed run's"
     if resume and agent in ("lander", "all") or resume and "--stabiliser" in flags:
@@ -152,6 +153,8 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
         return "--sensors with --agent lander (the lander's sim is as-built)"
     if "--learn-after" in flags and agent == "lander":
         return "--learn-after with --agent lander (the stabiliser's)"
+    if "--base" in flags and agent == "lander":
+        return "--base with --agent lander (the stabiliser's)"
     if not resume and flags.get("--steps", 600) < flags.get("--envs", 16 if agent == "lander" else 32):
         return "fewer steps than envs"
     return None
