@@ -294,6 +294,13 @@ STABILISER_ROWS = {
     ("1000 per sea state", "sac, 3-minute retrain learning from 40 s on (not shipped)"):
         "h100-stabiliser-learnafter-3min/trials1000_sac.json.gz",
     ("1000 per sea state", "sac, 2-minute power-on retrain (not shipped)"): "h200-stabiliser-poweron-2min/trials1000_sac.json.gz",
+    ("1000 per sea state", "sac, 3-minute residual on pid_ff (not shipped)"): "h200-stabiliser-residual-3min/trials1000_sac.json.gz",
+    **{("1000 per sea state, ideal IMUs", c): f"h200-ideal1000-baselines/ideal1000_{c}.json.gz" for c in ("pid_ff", "pid")},
+    ("1000 per sea state, ideal IMUs", "sac, 3-minute retrain learning from 40 s on (not shipped)"):
+        "h100-stabiliser-learnafter-3min/ideal1000_sac.json.gz",
+    ("1000 per sea state, ideal IMUs", "sac, 3-minute residual on pid_ff (not shipped)"):
+        "h200-stabiliser-residual-3min/ideal1000_sac.json.gz",
+    ("the paper's 15", "sac, 3-minute residual on pid_ff (not shipped)"): "h200-stabiliser-residual-3min/paper_sac.json",
     **{("the paper's 15", c): f"cpu-paper-trials-tuned/{c}.json" for c in ("pid_ff", "pid", "feedforward")},
     ("the paper's 15", "sac, shipped `weights/stabiliser.npz`"): "cpu-paper-trials-tuned/sac.json",
     ("the paper's 15", "sac, 3-minute retrain learning from 40 s on (not shipped)"): "h100-stabiliser-learnafter-3min/paper_sac.json",
@@ -319,6 +326,7 @@ def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> Non
                                            seas[s]["efficacy_pct"]["mean"])]
     _check("BENCHMARKS.md", pattern, values + [seas[s]["below_1deg_pct"]["mean"] for s in PRESETS])
     assert record["run"]["trials"] == (1000 if trials.startswith("1000") else "paper") and record["run"]["warmup_s"] == WARMUP_S
+    assert record["run"]["sensors"] == ("ideal" if trials.endswith("ideal IMUs") else "as-built")
     tuned_at = tuned_gains_record()["commit"]
     if not record["run"]["commit"].startswith(tuned_at):  # a later CPU record: made on a descendant of the tune
         ancestor = subprocess.run(["git", "merge-base", "--is-ancestor", tuned_at, record["run"]["commit"]], cwd=ROOT,
@@ -388,3 +396,11 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
     pattern = (rf"better in calm seas \({NUMBER} \+- {NUMBER} deg\) and worse in moderate \({NUMBER} \+- {NUMBER}\) and "
                rf"rough \({NUMBER} \+- {NUMBER}\) ones")
     _check("BENCHMARKS.md", pattern, [x for s in PRESETS for x in (rows[s]["mean_deg"], rows[s]["ci95_deg"])])
+    residual = bench.paired(bench.load(records / "h200-stabiliser-residual-3min/trials1000_sac.json.gz"),
+                            bench.load(records / "h200-trials1000-tuned/trials1000_pid_ff.json.gz"))
+    pattern = rf"sac - pid_ff is\s+{NUMBER} \+- {NUMBER} / {NUMBER} \+- {NUMBER} / {NUMBER} \+- {NUMBER} deg"
+    _check("BENCHMARKS.md", pattern, [x for s in PRESETS for x in (residual[s]["mean_deg"], residual[s]["ci95_deg"])])
+    ideal = bench.paired(bench.load(records / "h200-stabiliser-residual-3min/ideal1000_sac.json.gz"),
+                         bench.load(records / "h200-ideal1000-baselines/ideal1000_pid_ff.json.gz"))
+    pattern = rf"calm seas \({NUMBER} \+- {NUMBER} deg\) and ties in rough ones \({NUMBER} \+- {NUMBER}\)"
+    _check("BENCHMARKS.md", pattern, [ideal[s][k] for s in ("calm", "rough") for k in ("mean_deg", "ci95_deg")])
