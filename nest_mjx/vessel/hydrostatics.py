@@ -127,20 +127,46 @@ def hydrostatic_wrench(
 
     tri_world (T,3,3): outward-wound hull triangles; depth (T,3): water-surface height
     above each vertex (positive = submerged), e.g. surface_height(x, y) - z.
-    Per submerged sub-triangle with area vector S = A n and depth linear over it:
-      force  = -rho g (integral of depth dA) n      = -rho g S mean(d)
-      torque = -rho g (integral of (x - c) depth dA) x n
-             = -rho g (1/12) (sum_i x_i sum_j d_j + sum_i d_i x_i) x S,   x relative to c,
-    both exact. The torque is about `com_world` because `xfrc_applied` applies its
-    torque about the body's centre of mass.
+    Per triangle with area vector S = A n and depth d linear over it, the pressure
+    integrals over a region R with depth d_i at its corners x_i (relative to c) are
+      force  = -rho g (integral of d dA) n      = -rho g S_R mean(d)
+      torque = -rho g (integral of x d dA) x n
+             = -rho g (1/12) (sum_i x_i sum_j d_j + sum_i d_i x_i) x S_R,
+    both exact. The wet part is the whole triangle (3 wet vertices), the corner at the
+    one wet vertex (1), or the whole triangle minus the corner at the one dry vertex (2:
+    the integrals are linear in the region, and the dry corner's d is negative). A
+    corner at vertex i cut where d = 0 on its two edges (fractions t_j = d_i / (d_i - d_j))
+    has area vector t_j t_k S and depths (d_i, 0, 0). The same integrals as clipping each
+    triangle into sub-triangles (`clip_triangles`), without building them: every
+    intermediate is per triangle, so the compiler fuses the whole sum into a pass or two.
+    The torque is about `com_world` because `xfrc_applied` applies its torque about the
+    body's centre of mass.
     """
-    sub, sub_d = clip_triangles(tri_world, depth)
-    x = sub - com_world
-    s = area_vectors(x)
-    d_sum = sub_d.sum(-1)
-    force = -rho * g * jnp.sum(s * (d_sum / 3.0)[..., None], axis=(0, 1))
-    moment = (x.sum(-2) * d_sum[..., None] + jnp.sum(sub_d[..., None] * x, axis=-2)) / 12.0
-    torque = -rho * g * jnp.sum(jnp.cross(moment, s), axis=(0, 1))
+    x = tri_world - com_world
+    s = area_vectors(x)  # (T,3)
+    wet = depth > 0.0
+    n_wet = wet.sum(-1)
+    # The vertex alone on its side of the waterline (1 or 2 wet vertices), as weights (T,3), and its two successors.
+    odd = ((wet != jnp.roll(wet, -1, 1)) & (jnp.roll(wet, -1, 1) == jnp.roll(wet, -2, 1))).astype(x.dtype)
+    at = lambda values, shift: jnp.sum(odd.reshape(odd.shape + (1,) * (values.ndim - 2)) * jnp.roll(values, -shift, 1), 1)  # noqa: E731
+    x_i, x_j, x_k = at(x, 0), at(x, 1), at(x, 2)
+    d_i, d_j, d_k = at(depth, 0), at(depth, 1), at(depth, 2)
+
+    def fraction(d_other: jax.Array) -> jax.Array:
+        # The guarded denominator keeps unused triangles finite, so gradients stay NaN-free (as `clip_triangles`).
+        den = d_i - d_other
+        return jnp.clip(d_i / jnp.where(jnp.abs(den) > 1e-12, den, 1.0), 0.0, 1.0)
+
+    t_j, t_k = fraction(d_j), fraction(d_k)
+    corner = jnp.where(n_wet == 1, 1.0, -1.0) * t_j * t_k * (n_wet % 3 != 0)  # signed corner area / triangle area
+    whole = (n_wet >= 2).astype(x.dtype)
+    d_sum = depth.sum(-1)
+    mean_depth = whole * d_sum / 3.0 + corner * d_i / 3.0  # (integral of d dA) / A over the wet part
+    c_j, c_k = x_i + t_j[:, None] * (x_j - x_i), x_i + t_k[:, None] * (x_k - x_i)
+    moment = (whole[:, None] * (x.sum(-2) * d_sum[:, None] + jnp.sum(depth[..., None] * x, axis=-2))
+              + corner[:, None] * d_i[:, None] * (2.0 * x_i + c_j + c_k)) / 12.0  # (integral of x d dA) / A
+    force = -rho * g * jnp.sum(s * mean_depth[:, None], axis=0)
+    torque = -rho * g * jnp.sum(jnp.cross(moment, s), axis=0)
     return force, torque
 
 
