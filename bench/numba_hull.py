@@ -12,8 +12,8 @@ What is ported, line for line (same formulas, same order of the cases):
     down to the exp(-k T)-damped field at the keel depth T, then
     the integrals of `hydrostatic_wrench` through triangle clipping (`clip_triangles`: 0-3
     wet vertices, at most two sub-triangles, exact force and first moment about the CoM;
-    the JAX code reaches the same integrals as whole triangle minus or plus one corner, a
-    form that fuses on a GPU, and the tests hold the two to 1e-4),
+    `wrench_by_clipping`, the form JAX runs on a CPU; on a GPU it runs `wrench_by_corners`,
+    the same integrals as whole triangles plus or minus one corner),
     `damping_wrench` (scaled by the wet fraction) and `wind_wrench`
     (nest_mjx/vessel/hydrostatics.py);
   * `wave_spectra`: `waves.field._amplitudes_at` (h0 e^{-i w t} + conj(h0(-k)) e^{i w t} with

@@ -14,8 +14,8 @@ MAX_SEED = 2**31 - 1  # seeds travel as int32 (jax without x64)
 SENSOR_SUITE_NAMES: tuple[str, ...] = ("as-built", "no-offset", "ideal")
 #: The names of `nest_mjx.sensors.faults.FAULTS`, for `eval.py --fault` before jax is imported (checked likewise).
 FAULT_NAMES: tuple[str, ...] = ("none", "imu-frozen", "imu-delayed", "imu-biased", "gps-dropout")
-#: The baselines a residual stabiliser policy can sit on (`nest_mjx.envs.stabiliser`, `train.py --base`): those with a
-#: linear form for the policy file (`nest_mjx.control.stabilisers.linear_form`).
+#: The baselines a residual stabiliser policy can sit on, for `train.py --base` before jax is imported: those with a
+#: linear form for the policy file (`nest_mjx.control.stabilisers.LINEAR_FORMS`; tests/test_eval_cli.py checks them).
 RESIDUAL_BASES: tuple[str, ...] = ("pid", "pid_ff")
 
 

@@ -18,7 +18,8 @@ import pytest
 from scipy import stats
 
 import nest_mjx.evaluation
-from nest_mjx.cli import FAULT_NAMES, SENSOR_SUITE_NAMES
+from nest_mjx.cli import FAULT_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES
+from nest_mjx.control.stabilisers import LINEAR_FORMS
 from nest_mjx.evaluation import report
 from nest_mjx.evaluation.metrics import efficacy_pct, summarise, t_quantile
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
@@ -437,6 +438,7 @@ def test_the_faulty_simulator_is_the_healthy_one_with_its_fault(eval_cli) -> Non
 
 def test_sensor_suite_names_are_the_suites(eval_cli) -> None:
     assert SENSOR_SUITE_NAMES == tuple(SENSOR_SUITES)
+    assert RESIDUAL_BASES == LINEAR_FORMS  # train.py --base's choices are the baselines with a linear form
     assert eval_cli.simulator("no-offset").config.sensors == SENSOR_SUITES["no-offset"]
 
 

@@ -409,3 +409,20 @@ def test_heeled_hull_is_righted_with_damping(floating):
     assert np.degrees(np.abs(roll[0])) > 9.0
     late = (t > 9.0) & (t <= 10.0)
     assert np.degrees(np.abs(roll[late]).max()) < 0.05 and np.degrees(np.abs(pitch[late]).max()) < 0.05
+
+
+def test_the_gpu_and_cpu_forms_of_the_wrench_agree() -> None:
+    """`wrench_by_corners` (what a GPU runs) and `wrench_by_clipping` (what a CPU runs, so every other test here
+    checks it) on random triangles with 0-3 wet vertices, exact zeros among the depths: the same force and torque
+    within float rounding, and a finite gradient through the corner form."""
+    rng = np.random.default_rng(11)
+    tri = jnp.asarray(rng.normal(size=(600, 3, 3)), jnp.float32)
+    depth = jnp.asarray(rng.normal(size=(600, 3)), jnp.float32).at[::5, 1].set(0.0).at[::9, 2].set(0.0)
+    wet = np.asarray(depth > 0).sum(1)
+    assert all(np.any(wet == k) for k in range(4))
+    com = jnp.asarray([0.1, -0.2, 0.05])
+    for corners, clipped in zip(jax.jit(hs.wrench_by_corners)(tri, depth, com), jax.jit(hs.wrench_by_clipping)(tri, depth, com)):
+        scale = float(jnp.abs(clipped).max())
+        assert scale > 1e3 and float(jnp.abs(corners - clipped).max()) <= 1e-5 * scale
+    grad = jax.grad(lambda d: jnp.sum(jnp.concatenate(hs.wrench_by_corners(tri, d, com))))(depth)
+    assert np.all(np.isfinite(np.asarray(grad)))

@@ -208,14 +208,18 @@ def make_pid_ff(max_rate: float, dt: float) -> Stabiliser:
     return pid_ff
 
 
+#: The baselines with a linear form (`linear_form`): those a residual policy's file can hold as its base.
+LINEAR_FORMS: tuple[str, ...] = ("pid", "pid_ff")
+
+
 def linear_form(name: str, sim: Simulator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tuned `pid` or `pid_ff` as the linear controller with an integrator that a residual policy's file holds
     (`agents.inference`, base keys): (A (2, 10), B (2, 2), C (2, 10)) over the observation vector, so that
     z' = z + C obs and command = clip(A obs + B z', +-1) is the baseline's command and z its integral.
     `tests/test_stabilisers.py` holds the two to the same commands."""
     max_rate, dt = sim.config.low_level.max_rate, sim.config.control_dt
-    if name not in ("pid", "pid_ff"):
-        raise ValueError(f"no linear form for {name!r}; choose pid or pid_ff")
+    if name not in LINEAR_FORMS:
+        raise ValueError(f"no linear form for {name!r}; choose one of {list(LINEAR_FORMS)}")
     gains = PidGains() if name == "pid" else PidFfGains()
     ff = gains.ff if name == "pid_ff" else 0.0
     eye = np.eye(2, dtype=np.float64)
@@ -295,6 +299,7 @@ __all__ = [
     "StabiliserObs",
     "baseline",
     "closed_loop",
+    "LINEAR_FORMS",
     "levelling_setpoint",
     "linear_form",
     "locked",

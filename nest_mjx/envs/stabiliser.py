@@ -52,8 +52,7 @@ from brax.envs.base import Env, State
 from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 
 from nest_mjx.sim.simulator import Command, SimConfig, Simulator
-from nest_mjx.cli import RESIDUAL_BASES
-from nest_mjx.control.stabilisers import baseline, observe_one
+from nest_mjx.control.stabilisers import LINEAR_FORMS, baseline, observe_one
 from nest_mjx.envs.autoreset import FreshSeaAutoReset, StaggeredEpisodes
 from nest_mjx.sensors.settling import WARMUP_S
 from waves import make_spectrum, sample_sea_states
@@ -75,8 +74,8 @@ class NestStabiliserEnv(Env):
             raise ValueError(f"unknown sea {sea!r}; choose one of {sorted(BANDS)}")
         if not learn_after_s >= 0.0:
             raise ValueError(f"learn_after_s must be >= 0 s, got {learn_after_s!r}")
-        if base is not None and base not in RESIDUAL_BASES:
-            raise ValueError(f"unknown base {base!r}; choose one of {list(RESIDUAL_BASES)} or None")
+        if base is not None and base not in LINEAR_FORMS:
+            raise ValueError(f"unknown base {base!r}; choose one of {list(LINEAR_FORMS)} or None")
         self.sea = sea
         self.learn_after_s = float(learn_after_s)
         self.sim = simulator if simulator is not None else Simulator(config)

@@ -127,21 +127,51 @@ def hydrostatic_wrench(
 
     tri_world (T,3,3): outward-wound hull triangles; depth (T,3): water-surface height
     above each vertex (positive = submerged), e.g. surface_height(x, y) - z.
-    Per triangle with area vector S = A n and depth d linear over it, the pressure
-    integrals over a region R with depth d_i at its corners x_i (relative to c) are
+    Per region R of a triangle with area vector S_R = A n and depth d linear over it,
+    corners x_i (relative to c) at depths d_i:
       force  = -rho g (integral of d dA) n      = -rho g S_R mean(d)
       torque = -rho g (integral of x d dA) x n
              = -rho g (1/12) (sum_i x_i sum_j d_j + sum_i d_i x_i) x S_R,
-    both exact. The wet part is the whole triangle (3 wet vertices), the corner at the
-    one wet vertex (1), or the whole triangle minus the corner at the one dry vertex (2:
-    the integrals are linear in the region, and the dry corner's d is negative). A
-    corner at vertex i cut where d = 0 on its two edges (fractions t_j = d_i / (d_i - d_j))
-    has area vector t_j t_k S and depths (d_i, 0, 0). The same integrals as clipping each
-    triangle into sub-triangles (`clip_triangles`), without building them: every
-    intermediate is per triangle, so the compiler fuses the whole sum into a pass or two.
-    The torque is about `com_world` because `xfrc_applied` applies its torque about the
-    body's centre of mass.
+    both exact, summed over the wet part of every triangle. Two forms compute it:
+    `wrench_by_clipping` over the sub-triangles of `clip_triangles`, and
+    `wrench_by_corners` as whole triangles plus or minus one corner, whose intermediates
+    are all per triangle, so that a GPU's compiler fuses the sum (5 x faster than the
+    clipped form on an H200, BENCHMARKS.md). A CPU, which pays for arithmetic more than
+    for memory passes, runs the clipped form (about 1.6 x faster there):
+    `jax.lax.platform_dependent` picks the form for the platform it compiles for, and
+    tests/test_hull_hydrostatics.py holds the two together. The torque is about
+    `com_world` because `xfrc_applied` applies its torque about the body's centre of mass.
     """
+
+    def by_corners(tri: jax.Array, d: jax.Array, c: jax.Array) -> tuple[jax.Array, jax.Array]:
+        return wrench_by_corners(tri, d, c, rho, g)
+
+    def by_clipping(tri: jax.Array, d: jax.Array, c: jax.Array) -> tuple[jax.Array, jax.Array]:
+        return wrench_by_clipping(tri, d, c, rho, g)
+
+    return jax.lax.platform_dependent(tri_world, depth, com_world, cpu=by_clipping, default=by_corners)
+
+
+def wrench_by_clipping(tri_world: jax.Array, depth: jax.Array, com_world: jax.Array, rho: float = RHO_WATER,
+                       g: float = GRAVITY) -> tuple[jax.Array, jax.Array]:
+    """`hydrostatic_wrench` integrated over the sub-triangles of `clip_triangles` (the CPU's form)."""
+    sub, sub_d = clip_triangles(tri_world, depth)
+    x = sub - com_world
+    s = area_vectors(x)
+    d_sum = sub_d.sum(-1)
+    force = -rho * g * jnp.sum(s * (d_sum / 3.0)[..., None], axis=(0, 1))
+    moment = (x.sum(-2) * d_sum[..., None] + jnp.sum(sub_d[..., None] * x, axis=-2)) / 12.0
+    torque = -rho * g * jnp.sum(jnp.cross(moment, s), axis=(0, 1))
+    return force, torque
+
+
+def wrench_by_corners(tri_world: jax.Array, depth: jax.Array, com_world: jax.Array, rho: float = RHO_WATER,
+                      g: float = GRAVITY) -> tuple[jax.Array, jax.Array]:
+    """`hydrostatic_wrench` as whole triangles plus or minus one corner (the GPU's form): the wet part is the whole
+    triangle (3 wet vertices), the corner at the one wet vertex (1), or the whole triangle minus the corner at the one
+    dry vertex (2; the integrals are linear in the region and the dry corner's d is negative). A corner at vertex i,
+    cut where d = 0 on its two edges (fractions t_j = d_i / (d_i - d_j)), has area vector t_j t_k S and depths
+    (d_i, 0, 0)."""
     x = tri_world - com_world
     s = area_vectors(x)  # (T,3)
     wet = depth > 0.0
