@@ -51,12 +51,14 @@ _FIELDS = ("obs_mean", "obs_std", "obs_clip", "action_low", "action_high")
 _BASE = ("base_obs_gain", "base_memory_gain", "base_integrator")
 
 
-def base_command(xp, gains: Sequence, obs, memory) -> tuple:
-    """(the base controller's command in [-1, 1] (..., action_dim), its next memory (..., memory_dim)) for raw
-    observations (..., obs_dim): gains = (A, B, C) of the format above, xp numpy or jax.numpy."""
+def base_command(xp, gains: Sequence, obs, memory, action) -> tuple:
+    """(the command in [-1, 1] (..., action_dim): the base controller's plus the network's action, the base's next
+    memory (..., memory_dim)) for raw observations (..., obs_dim): gains = (A, B, C) of the format above, xp numpy
+    or jax.numpy."""
     obs_gain, memory_gain, integrator = gains
     memory = memory + xp.matmul(obs, integrator.T)
-    return xp.clip(xp.matmul(obs, obs_gain.T) + xp.matmul(memory, memory_gain.T), -1.0, 1.0), memory
+    base = xp.clip(xp.matmul(obs, obs_gain.T) + xp.matmul(memory, memory_gain.T), -1.0, 1.0)
+    return xp.clip(base + action, -1.0, 1.0), memory
 
 
 class Policy:
@@ -132,8 +134,7 @@ class Policy:
         action = self(obs)
         if self.base is None:
             return action, memory
-        base, memory = base_command(np, self.base, np.asarray(obs, np.float32), np.asarray(memory, np.float32))
-        return np.clip(base + action, np.float32(-1.0), np.float32(1.0)), memory
+        return base_command(np, self.base, np.asarray(obs, np.float32), np.asarray(memory, np.float32), action)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The network's action(s) for one observation (obs_dim,) or a batch (..., obs_dim) (with a base, the

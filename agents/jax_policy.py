@@ -69,8 +69,7 @@ def policy_step(params: PolicyParams, obs: jax.Array, memory: jax.Array, activat
     if params.base is None:
         return action, memory
     with jax.default_matmul_precision("highest"):
-        base, memory = base_command(jnp, params.base, obs, memory)
-    return jnp.clip(base + action, -1.0, 1.0), memory
+        return base_command(jnp, params.base, obs, memory, action)
 
 
 def lander_action(params: Mapping[str, jax.Array], obs: Mapping[str, jax.Array], spec: LanderSpec) -> jax.Array:

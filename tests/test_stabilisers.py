@@ -194,7 +194,7 @@ def test_the_linear_form_commands_what_the_baseline_does(name: str) -> None:
         parts = rng.normal(size=(6, 2)) * np.array([[0.05], [0.15], [0.01], [0.05], [0.02], [0.3]]).astype(np.float32)
         obs = StabiliserObs(*map(jnp.asarray, parts))
         command, integral = fn(gains, obs, integral)
-        expected, memory = base_command(np, form, np.asarray(obs.vector()), memory)
+        expected, memory = base_command(np, form, np.asarray(obs.vector()), memory, np.zeros(2, np.float32))
         np.testing.assert_allclose(expected, np.asarray(command.platform_rate), atol=2e-5)
         np.testing.assert_allclose(memory, np.asarray(integral), atol=1e-6)
         clipped += int(np.any(np.abs(expected) == 1.0))

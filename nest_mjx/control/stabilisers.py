@@ -49,6 +49,11 @@ class StabiliserObs(NamedTuple):
         """The paper's 10-component observation."""
         return jnp.concatenate([getattr(self, name) for name in VECTOR_FIELDS])
 
+    @classmethod
+    def from_vector(cls, vector: jax.Array, setpoint: jax.Array) -> "StabiliserObs":
+        """The observation whose `vector()` is `vector` (10,), with the simulator's `setpoint` (2,)."""
+        return cls(*(vector[2 * i:2 * i + 2] for i in range(len(VECTOR_FIELDS))), setpoint=setpoint)
+
 
 VECTOR_FIELDS = ("vessel_rp", "vessel_rates", "platform_rp", "platform_rates", "error")  # the vector's (2,) parts, in order
 

@@ -52,7 +52,7 @@ from brax.envs.base import Env, State
 from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 
 from nest_mjx.sim.simulator import Command, SimConfig, Simulator
-from nest_mjx.control.stabilisers import LINEAR_FORMS, baseline, observe_one
+from nest_mjx.control.stabilisers import LINEAR_FORMS, StabiliserObs, baseline, observe_one
 from nest_mjx.envs.autoreset import FreshSeaAutoReset, StaggeredEpisodes
 from nest_mjx.sensors.settling import WARMUP_S
 from waves import make_spectrum, sample_sea_states
@@ -143,11 +143,13 @@ class NestStabiliserEnv(Env):
 
     def _command(self, state: State, action: jax.Array) -> tuple[jax.Array, jax.Array | None]:
         """(the platform-rate command in [-1, 1], the base's next memory or None): the action itself, or on a base
-        its command from the same sensors the policy read plus the scaled action."""
+        its command from the observation the policy read plus the scaled action."""
         if self._base is None:
             return action, None
         fn, gains, _ = self._base
-        command, memory = fn(gains, observe_one(self.sim, state.pipeline_state), state.info["base_memory"])
+        setpoint = state.pipeline_state.setpoint
+        obs = StabiliserObs.from_vector(state.obs, jnp.stack([setpoint.roll, setpoint.pitch]))
+        command, memory = fn(gains, obs, state.info["base_memory"])
         return jnp.clip(command.platform_rate + RESIDUAL_SCALE * action, -1.0, 1.0), memory
 
 
