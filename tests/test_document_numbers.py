@@ -336,7 +336,8 @@ def test_the_tuned_baselines_table_is_its_record(trials: str, label: str) -> Non
 
 #: BENCHMARKS.md's rows of the GPU-trained landers on the paper's trials: label -> the eval.py --json record.
 LANDER_ROWS = {"learned, H200 8.5 min (not shipped)": "h200-lander-8min/paper_sac.json",
-               "learned, H100 13 min with the touchdown term (not shipped)": "h100-lander-touchdown-13min/paper_sac.json"}
+               "learned, H100 13 min with the touchdown term (not shipped)": "h100-lander-touchdown-13min/paper_sac.json",
+               "learned, H200 11 min with the offset term (shipped)": "h200-lander-offset-11min/paper_learned.json"}
 
 
 @pytest.mark.parametrize("label", sorted(LANDER_ROWS))
@@ -376,11 +377,14 @@ def test_the_cpu_mujoco_peer_table_is_its_record() -> None:
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
 
 
-def test_the_landing_bench_row_is_its_record() -> None:
+@pytest.mark.parametrize("card, folder", [("H100", "h100-landing-bench"), ("H200", "h200-landing-bench")])
+def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
     """BENCHMARKS.md's `nest_landing` decisions/s row (thousands with commas) is `bench/landing_bench.py`'s record."""
-    record = json.loads((ROOT / "bench/results/h100-landing-bench/landing_bench.json").read_text())
+    record = json.loads((ROOT / "bench/results" / folder / "landing_bench.json").read_text())
+    assert card in record["device"]
     for row in record["rows"]:
-        pattern = (rf"\| {row['batch']} \| {NUMBER} \| {NUMBER} \| ([0-9,]+) \| {NUMBER} % \| {NUMBER} % \| {NUMBER} % \|")
+        pattern = (rf"\| {card} \| {row['batch']} \| {NUMBER} \| {NUMBER} \| ([0-9,]+) \| "
+                   rf"{NUMBER} % \| {NUMBER} % \| {NUMBER} % \|")
         printed = [p.replace(",", "") for p in _quoted("BENCHMARKS.md", pattern)]
         values = [row["compile_s"], row["step_ms"], row["decisions_per_s"],
                   *(100 * row[f"{part}_share"] for part in ("physics", "render", "rest"))]
@@ -404,3 +408,64 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
                          bench.load(records / "h200-ideal1000-baselines/ideal1000_pid_ff.json.gz"))
     pattern = rf"calm seas \({NUMBER} \+- {NUMBER} deg\) and ties in rough ones \({NUMBER} \+- {NUMBER}\)"
     _check("BENCHMARKS.md", pattern, [ideal[s][k] for s in ("calm", "rough") for k in ("mean_deg", "ci95_deg")])
+
+
+#: BENCHMARKS.md's 200-trial rows of the shipped lander and the classical one (session 16, one H200): label -> record.
+MISSION200 = "h200-lander-offset-11min"
+MISSION200_ROWS = {"learned (shipped), first run": "learned", "learned (shipped), second run": "learned_rerun",
+                   "classical, first run": "classical", "classical, second run": "classical_rerun"}
+
+
+@pytest.mark.parametrize("label", sorted(MISSION200_ROWS))
+def test_the_200_trial_lander_rows_are_their_records(label: str) -> None:
+    """A row of the 200-trials-per-sea-state lander table (landed %, centre distance, time) is its record's summary."""
+    record = _eval_record(f"{MISSION200}/mission200_{MISSION200_ROWS[label]}.json.gz")
+    seas = record["summary"]["sea_states"]
+    assert record["run"]["trials"] == 200 and record["run"]["lander"] == MISSION200_ROWS[label].split("_")[0]
+    triple = r" / ".join([NUMBER] * 3)
+    values = [seas[s]["success"]["rate_pct"] for s in PRESETS]
+    values += [seas[s][key]["mean"] for key in ("center_distance_m", "time_s") for s in PRESETS]
+    _check("BENCHMARKS.md", rf"\| {re.escape(label)} \| {triple} \| {triple} \| {triple} \|", values)
+
+
+def test_the_paired_landing_counts_are_what_the_script_prints(load_script) -> None:
+    """The learned-only and classical-only landings and McNemar's p in BENCHMARKS.md are `bench/paired_trials.py`'s."""
+    bench = load_script("bench/paired_trials.py", "paired_trials_for_landings")
+    records = ROOT / "bench" / "results" / MISSION200
+    first = bench.paired_landings(bench.load(records / "mission200_learned.json.gz"),
+                                  bench.load(records / "mission200_classical.json.gz"))
+    second = bench.paired_landings(bench.load(records / "mission200_learned_rerun.json.gz"),
+                                   bench.load(records / "mission200_classical_rerun.json.gz"))
+    pattern = (rf"calm {NUMBER} against {NUMBER} \(p = {NUMBER}\), moderate {NUMBER} against {NUMBER} \(p = ([0-9.e+-]+)\), "
+               rf"rough {NUMBER} against {NUMBER} \(p = {NUMBER}\); second runs:\s+{NUMBER} against {NUMBER}, "
+               rf"{NUMBER} against {NUMBER}, {NUMBER} against {NUMBER}\.")
+    printed = [float(p) for p in _quoted("BENCHMARKS.md", pattern)]
+    counts = [run[s][k] for run in (first, second) for s in PRESETS for k in ("a_only", "b_only")]
+    assert printed[0:2] + printed[3:5] + printed[6:8] + printed[9:] == counts, (printed, counts)
+    p_values = [first[s]["p_value"] for s in PRESETS]
+    assert printed[2::3][:3] == pytest.approx(p_values, rel=0.02), (printed, p_values)  # printed to 2 significant digits
+
+
+def test_mcnemar_exact_p_on_known_splits(load_script) -> None:
+    """`paired_landings`' p: two-sided exact binomial on the discordant pairs (5 to 0: 2 / 2^5; a tie: 1)."""
+    bench = load_script("bench/paired_trials.py", "paired_trials_for_mcnemar")
+    def trials(landed: list[bool]) -> list[dict]:
+        return [{"wind_speed": 6.0, "wind_direction_deg": float(i), "landed": x} for i, x in enumerate(landed)]
+    rough = lambda a, b: bench.paired_landings(trials(a), trials(b))["rough"]  # noqa: E731
+    row = rough([True] * 5 + [True, False], [False] * 5 + [True, False])
+    assert (row["both"], row["a_only"], row["b_only"], row["neither"]) == (1, 5, 0, 1)
+    assert row["p_value"] == pytest.approx(2 / 32)
+    assert rough([True, False, True], [False, True, True])["p_value"] == 1.0
+    assert rough([True] * 3 + [False] * 7, [False] * 3 + [True] * 7)["p_value"] == pytest.approx(2 * (1 + 10 + 45 + 120) / 1024)
+
+
+def test_readme_quotes_the_shipped_landers_records() -> None:
+    """README's status (200-trial rates of the shipped and the classical lander, first runs) and its paper-trial count."""
+    triple = r" / ".join([NUMBER] * 3)
+    rates = [_eval_record(f"{MISSION200}/mission200_{name}.json.gz")["summary"]["sea_states"][s]["success"]["rate_pct"]
+             for name in ("learned", "classical") for s in PRESETS]
+    _check("README.md", rf"{triple} % against the classical lander's {triple} % on the same seeds", rates)
+    paper = _eval_record(LANDER_ROWS["learned, H200 11 min with the offset term (shipped)"])["summary"]["sea_states"]
+    landed = [paper[s]["success"]["landed"] for s in PRESETS]
+    _check("README.md", rf"lands {NUMBER} of the\s+paper's 15 against", [sum(landed)])
+    _check("README.md", rf"\(the default, commit `88539d3`, 262 s on the shared box\) {triple}\.", landed)

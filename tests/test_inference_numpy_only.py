@@ -167,3 +167,26 @@ def test_a_residual_policy_steps_alike_in_numpy_and_jax(tmp_path):
     broken = {k: v for k, v in arrays.items() if k != "base_integrator"}
     with pytest.raises(ValueError, match="base controller needs all"):
         Policy(broken)
+
+
+SHIPPED_LANDER = ROOT / "weights" / "lander.npz"
+
+
+def test_the_shipped_lander_acts_the_same_in_numpy_and_in_jax():
+    """weights/lander.npz (the GPU-trained lander eval.py flies by default) loads, and the JAX actor eval.py runs picks
+    numpy's action ids on observations of every kind: all modalities, each one dropped, none (navigation alone)."""
+    import jax
+
+    from agents.jax_policy import lander_actor
+    from agents.lander_inference import LanderPolicy
+
+    lander = LanderPolicy.load(str(SHIPPED_LANDER))
+    spec, rng, batch = lander.spec, np.random.default_rng(5), 64
+    masks = np.repeat(np.array([[1, 1, 1], [0, 1, 1], [1, 0, 1], [1, 1, 0], [0, 0, 0]], np.float32), 13, axis=0)[:batch]
+    obs = {"rgb": rng.random((batch, *spec.rgb_shape), np.float32),
+           "thermal": rng.random((batch, *spec.thermal_shape), np.float32),
+           "lidar": 30.0 * rng.random((batch, *spec.lidar_shape), np.float32),
+           "mask": masks, "nav": rng.normal(size=(batch, spec.nav_dim)).astype(np.float32)}
+    logits = lander.logits(obs)
+    assert np.all(np.isfinite(logits)) and len(np.unique(lander.act(obs))) > 1  # not one action for every input
+    np.testing.assert_array_equal(np.asarray(jax.jit(lander_actor(lander))(obs)), lander.act(obs))
