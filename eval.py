@@ -33,11 +33,13 @@ produced them: the controller, the weights' path and SHA-256 (sac), sensor suite
 warm-up, duration, and the git commit (null outside a git work tree) and whether tracked files differed
 from it; a mission adds per trial its outcome, task version, lander and degradation, and
 per run the lander, its weights and SHA-256, the degradation and every number of the task.
-`--rerun FILE.rrd` (with `--mission off`) records trial K (`--trial K`, default the first of
-the set; the numbers the tables print) for rerun, from the same run that scored it, and
-`--rerun-spawn` opens a rerun viewer on it (`nest_mjx.visualisation.recording`; rerun is
-imported only then). A tqdm bar on stderr counts the finished trials with an ETA where
-stderr is a terminal (`--quiet`: never); stdout carries the tables only. Bad input exits
+`--rerun FILE.rrd` records trial K (`--trial K`, default the first of the set; the numbers
+the tables print) for rerun, from the same run that scored it (with `--mission off` the
+stabiliser window at the control rate; else the mission's flight at the decision rate, the UAV
+and the images its lander saw included), and `--rerun-spawn` opens a rerun viewer on it
+(`nest_mjx.visualisation.recording`; rerun is imported only then). A tqdm bar on stderr
+counts the finished trials with an ETA where stderr is a terminal (`--quiet`: never); stdout
+carries the tables only. Bad input exits
 with status 2 and one `eval.py: ...` line on stderr, before anything slow is imported.
 """
 
@@ -256,12 +258,13 @@ def main(argv: list[str] | None = None) -> int:
     with tqdm(total=len(plan), unit="trial", desc=args.controller if lander_name is None else f"{args.controller}, {lander_name}",
               file=sys.stderr, disable=True if args.quiet else None, dynamic_ncols=True) as bar:
         shown = {} if bar.disable else {"progress": bar.update}
+        record = {} if recorded is None else {"trajectory_of": recorded}
         if mission:
-            results, landing, task = _fly(parser, args, plan, learned.get("stabiliser", args.controller), degrade,
-                                          lander_name, loaded_lander, shown)
+            results, landing, env = _fly(parser, args, plan, learned.get("stabiliser", args.controller), degrade,
+                                         lander_name, loaded_lander, shown | record)
+            task, sim = env.task, (env.sim if recorded is not None else None)
         else:
             sim = simulator(args.sensors, args.fault, args.warmup)
-            record = {} if recorded is None else {"trajectory_of": recorded}
             results, landing = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
                                                  warmup_s=args.warmup, scored_s=duration, sim=sim, **learned, **record,
                                                  **shown), None
@@ -321,8 +324,6 @@ def _check_mode(parser: OneLineParser, args: argparse.Namespace, mission: bool) 
     if mission and args.duration is not None:
         parser.error("--duration is the stabiliser-only window (add --mission off); the mission is scored from the "
                      "UAV's launch to its outcome")
-    if mission and (args.rerun or args.rerun_spawn):
-        parser.error("--rerun and --rerun-spawn record the stabiliser-only window: add --mission off")
 
 
 def _lander(parser: OneLineParser, spec: str | None):
@@ -365,8 +366,9 @@ def learned_lander(lander):
 
 
 def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan, stabiliser, degrade: str,
-         lander_name: str, learned, shown: dict):
-    """Every trial's mission in one `run_missions` call: (its results, the `report.Landing`, the task)."""
+         lander_name: str, learned, extra: dict):
+    """Every trial's mission in one `run_missions` call (`extra`: its progress and recording arguments): (its results,
+    the `report.Landing`, the env that flew it)."""
     from nest_mjx.evaluation import mission
 
     if degrade not in mission.DEGRADE_MODALITY:
@@ -383,14 +385,14 @@ def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan
         except (AttributeError, ImportError, KeyError, TypeError) as err:
             parser.error("--lander: the learned lander is no lander (init(n), act(obs, memory)) nor one "
                          f"agents.jax_policy.lander_actor runs: {_first_line(err)}")
-    results = mission.run_missions(env, lander, plan.wind_speed, plan.wind_direction_deg, plan.seeds, **shown)
+    results = mission.run_missions(env, lander, plan.wind_speed, plan.wind_direction_deg, plan.seeds, **extra)
     landing = report.Landing(
         outcome=mission.outcome_names(results["outcome"], results["nonfinite"]),
         center_distance_m=results["center_distance_m"], time_s=results["time_s"], window_s=results["window_s"],
         touchdown_mps=results["touchdown_mps"], settle=results["settle"],
         lander=lander_name, degrade=degrade, task_version=env.task.version,
     )
-    return results, landing, env.task
+    return results, landing, env
 
 
 def _recorded_trial(parser: OneLineParser, args: argparse.Namespace, numbers: Sequence[int]) -> int | None:

@@ -109,7 +109,6 @@ def _bad_inputs(tmp_path: Path) -> list[list[str]]:
         ["--controller", "locked", "--mission", "off", "--lander", "scripted"],  # the lander flies the mission
         ["--controller", "locked", "--mission", "off", "--degrade", "visual"],
         ["--controller", "locked", "--duration", "30"],  # the mission is scored from launch to outcome
-        ["--controller", "locked", "--rerun", str(tmp_path / "trial.rrd")],  # recordings: the stabiliser alone
     ]
 
 

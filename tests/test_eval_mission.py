@@ -12,8 +12,9 @@ CPU-sized and honest about it:
 - the child compiles with LLVM's cheap settings (conftest's CHEAP_COMPILE): half the compile time for twice the run time,
   which here is the better trade (the three programs' XLA compile, 70 s instead of 186 s on 2 shared cores);
   with the session's persistent compilation cache, as tests/test_train_cli.py's children.
-The bookkeeping around it (flags, JSON, Wilson intervals, the outcome table, the learned lander's plug) is tested
-with a fake mission in tests/test_eval_cli.py.
+The same run records the calm trial for rerun (`--rerun`, issue 15): the recording is checked against what that run
+scored. The bookkeeping around it (flags, JSON, Wilson intervals, the outcome table, the learned lander's plug) is
+tested with a fake mission in tests/test_eval_cli.py.
 """
 
 from __future__ import annotations
@@ -25,9 +26,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import child_env
 
+from nest_mjx.control.landers import ACTIONS
 from nest_mjx.evaluation import report
 from nest_mjx.evaluation.paper import SEA_STATES
 from nest_mjx.uav.task import LandingTask
@@ -46,17 +49,22 @@ runpy.run_path("eval.py", run_name="__main__")
 """
 
 
+WARMUP_S = 1.0
+
+
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str]:
-    """(the JSON, stdout) of `eval.py --controller locked --trials 1 --lander scripted --warmup 1` on the short task."""
-    out = tmp_path_factory.mktemp("mission") / "mission.json"
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, str, Path]:
+    """(the JSON, stdout, the calm trial's rerun recording) of `eval.py --controller locked --trials 1 --lander scripted
+    --warmup 1 --rerun FILE` on the short task."""
+    folder = tmp_path_factory.mktemp("mission")
+    out, rrd = folder / "mission.json", folder / "calm.rrd"
     proc = subprocess.run(
-        [sys.executable, "-c", CHILD, "--controller", "locked", "--trials", "1", "--lander", "scripted", "--warmup", "1",
-         "--json", str(out), "--quiet"],
+        [sys.executable, "-c", CHILD, "--controller", "locked", "--trials", "1", "--lander", "scripted", "--warmup",
+         str(WARMUP_S), "--json", str(out), "--rerun", str(rrd), "--quiet"],
         cwd=ROOT, capture_output=True, text=True, timeout=900, env=child_env(cheap=True),
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(out.read_text()), proc.stdout
+    return json.loads(out.read_text()), proc.stdout, rrd
 
 
 TILTS = COLUMNS[:4]
@@ -64,7 +72,7 @@ LANDING = COLUMNS[4:]
 
 
 def test_every_trial_is_decided_with_its_columns_filled(run) -> None:
-    doc, _ = run
+    doc, _, _ = run
     assert doc["run"]["task"] == json.loads(json.dumps(SHORT.record())) and doc["run"]["lander"] == "scripted" and doc["run"]["mission"] == "on"
     assert [r["wind_speed"] for r in doc["trials"]] == list(SEA_STATES.values())
     for row in doc["trials"]:
@@ -92,7 +100,7 @@ def test_every_trial_is_decided_with_its_columns_filled(run) -> None:
 
 
 def test_the_summary_and_its_outcome_breakdown_are_consistent(run) -> None:
-    doc, out = run
+    doc, out, _ = run
     summary = out.split("Sea state")[1]
     lines = {line.split()[0]: line for line in summary.splitlines() if line.split()[:1] in (["calm"], ["moderate"], ["rough"])}
     assert len(lines) == 3 and not any("n/f" in line for line in lines.values())
@@ -108,3 +116,55 @@ def test_the_summary_and_its_outcome_breakdown_are_consistent(run) -> None:
         assert ("—" in lines[name]) == (not landed), lines[name]
     assert report.MISSION_FOOTNOTE in out and report.CALIBRATION_FOOTNOTE in out
     assert "lander scripted (REFERENCE:" in out
+
+
+# ---------------------------------------------------------------- the calm trial's recording (issue 15)
+def _temporal(rrd: Path) -> dict[str, list[tuple[float, dict]]]:
+    """Every temporal row of the recording by entity: (sim_time s, {column: value}), in time order."""
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, list] = {}
+    for chunk in RrdReader(rrd).stream():
+        if not chunk.is_static:
+            batch = chunk.to_record_batch().to_pydict()
+            times = [t.total_seconds() for t in batch.pop("sim_time")]
+            rows.setdefault(chunk.entity_path, []).extend(
+                (t, {k: v[i] for k, v in batch.items()}) for i, t in enumerate(times))
+    return {entity: sorted(r, key=lambda row: row[0]) for entity, r in rows.items()}
+
+
+def test_the_recording_is_the_scored_flight(run) -> None:
+    """The calm trial's recording: the UAV animated with the vessel and its images, one row per 10 Hz decision from
+    the launch to the outcome; its Nest tilts average to the printed one, and the UAV's last pose over the recorded
+    pad is the scored centre distance."""
+    import mujoco
+    from nest_mjx.evaluation import mission
+    from nest_mjx.rotations import tilt
+
+    doc, out, rrd = run
+    row = doc["trials"][0]
+    assert f"wrote {rrd} (trial 1)" in out and row["landed"]
+    rows = _temporal(rrd)
+    assert {"/uav/rgb", "/uav/thermal", "/uav/lidar", "/series/landing/action", "/transforms/uav_free",
+            "/transforms/nest_plate_free", "/series/tilt/nest"} <= set(rows)
+    decisions = round(row["duration_s"] * SHORT.decision_hz)
+    for entity in rows:
+        assert len(rows[entity]) == decisions, entity  # every series, the sea and the images at the decision rate
+    dt = 1.0 / SHORT.decision_hz
+    assert rows["/uav/rgb"][0][0] == pytest.approx(WARMUP_S) and rows["/series/tilt/nest"][-1][0] == pytest.approx(
+        WARMUP_S + decisions * dt)  # images at each decision's start, poses at its end
+    nest = np.array([r["Scalars:scalars"][0] for _, r in rows["/series/tilt/nest"]])
+    assert nest.mean() == pytest.approx(row["mean_nest_tilt_deg"], rel=1e-4)
+    actions = np.array([r["Scalars:scalars"][0] for _, r in rows["/series/landing/action"]])
+    assert set(actions) <= set(range(len(ACTIONS))) and len(set(actions)) > 1
+    plate = rows["/transforms/nest_plate_free"][-1][1]
+    xyzw = np.array(plate["Transform3D:quaternion"][0])
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.roll(xyzw, 1))
+    rotation = rotation.reshape(3, 3)
+    assert np.degrees(float(tilt(np.roll(xyzw, 1)))) == pytest.approx(nest[-1], abs=1e-3)
+    model = mission.mission_env("locked").sim.model
+    pad = np.array(plate["Transform3D:translation"][0]) + rotation @ model.geom("pad").pos
+    offset = np.array(rows["/transforms/uav_free"][-1][1]["Transform3D:translation"][0]) - pad
+    normal = rotation[:, 2]
+    assert np.linalg.norm(offset - (offset @ normal) * normal) == pytest.approx(row["center_distance_m"], abs=0.003)

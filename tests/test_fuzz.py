@@ -227,7 +227,7 @@ def _eval_refusal(flags: dict[str, object]) -> str | None:
         return "--weights with a baseline"
     if "--directions" in flags and trials == "paper":
         return "--directions with the paper's trials"
-    if mission and ("--duration" in flags or recording):
+    if mission and "--duration" in flags:
         return "a stabiliser-only flag with the mission"
     if not mission and ("--lander" in flags or "--degrade" in flags):
         return "a mission flag with --mission off"

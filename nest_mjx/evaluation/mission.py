@@ -57,6 +57,7 @@ from nest_mjx.control.landers import scripted_lander, sensor_lander, sensor_land
 from nest_mjx.control.stabilisers import Stabiliser, observe
 from nest_mjx.envs.landing import PARKED, NestLandingEnv
 from nest_mjx.sensors.settling import WARMUP_S
+from nest_mjx.evaluation.trajectory import LandingFrame, Trajectory, trial_frame
 from nest_mjx.evaluation.trials import SENSOR_STREAM, chunks, sea_states
 from nest_mjx.sharding import place
 from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, RenderSuite
@@ -218,19 +219,31 @@ def _record_init(state: State) -> dict[str, jax.Array]:
 
 
 @functools.partial(jax.jit, static_argnames=("env", "lander", "decisions"))
-def fly(env: NestLandingEnv, lander: Lander, state: State, memory: Any, record: dict, decisions: int):
+def fly(env: NestLandingEnv, lander: Lander, state: State, memory: Any, record: dict, decisions: int,
+        trace_env: int | jax.Array = 0):
     """`decisions` decisions of every trial: the lander's actions, `NestLandingEnv.step`; the verdicts and the
-    mission's tilt sums updated for the trials still undecided before each step."""
+    mission's tilt sums updated for the trials still undecided before each step. Also returns trial `trace_env`'s
+    `(TrialFrame, LandingFrame)` at every decision (always traced: a recorded mission and an unrecorded one are one
+    program); its `TrialFrame.actions` is the Nest setpoint's mean roll and pitch rate over the decision over the
+    low-level `max_rate`, the stabiliser's mean command (the workspace's bound aside)."""
     privileged = bool(getattr(lander, "privileged", False))
     one_deg = jnp.deg2rad(1.0)
+    rate_scale = 1.0 / (env.sim.config.low_level.max_rate / env.task.decision_hz)
 
     def one(carry, _):
         state, memory, record = carry
         obs = state.obs | ({"truth": state.info["truth"]} if privileged else {})
         action, memory = lander.act(obs, memory)
+        action = jnp.asarray(action, jnp.int32)
         live = state.done == 0.0
-        state = jax.vmap(env.step)(state, jnp.asarray(action, jnp.int32))
-        deck, nest = jax.vmap(env.sim.tilts)(state.pipeline_state.sim)
+        before = state.pipeline_state.sim.setpoint
+        seen = LandingFrame(*(jnp.take(state.obs[k], trace_env, axis=0) for k in ("rgb", "thermal", "lidar", "mask")),
+                            action=jnp.take(action, trace_env))
+        state = jax.vmap(env.step)(state, action)
+        sim = state.pipeline_state.sim
+        deck, nest = jax.vmap(env.sim.tilts)(sim)
+        rate = rate_scale * jnp.stack([sim.setpoint.roll - before.roll, sim.setpoint.pitch - before.pitch], -1)
+        frame = trial_frame(env.sim, sim, rate, (deck, nest), trace_env)
         scored = live & ~state.info["nonfinite"]
         add = lambda x: jnp.where(scored, x, 0.0)  # noqa: E731
         record = {
@@ -240,10 +253,10 @@ def fly(env: NestLandingEnv, lander: Lander, state: State, memory: Any, record: 
             **{k: jnp.where(live.reshape(live.shape + (1,) * (record[k].ndim - 1)), state.info[k], record[k])
                for k in _VERDICT},
         }
-        return (state, memory, record), None
+        return (state, memory, record), (frame, seen)
 
-    (state, memory, record), _ = jax.lax.scan(one, (state, memory, record), None, length=decisions)
-    return state, memory, record
+    (state, memory, record), frames = jax.lax.scan(one, (state, memory, record), None, length=decisions)
+    return state, memory, record, frames
 
 
 def outcome_names(codes: np.ndarray, nonfinite: np.ndarray) -> list[str | None]:
@@ -277,7 +290,8 @@ def run_missions(
     wind_direction_deg: np.ndarray,
     seeds: np.ndarray,
     progress: Callable[[int], None] | None = None,
-) -> dict[str, np.ndarray]:
+    trajectory_of: int | None = None,
+) -> dict[str, Any]:
     """Every trial's mission (in chunks, split over the devices: `trials.chunks`): per-trial numpy arrays.
 
     The tilt columns of `trials.run_trials` over the mission (`mean_deck_tilt_deg`,
@@ -287,7 +301,9 @@ def run_missions(
     speed relative to the pad at first contact, along the pad's normal and across it: what
     a `crashed_touchdown` exceeded; nan without contact), `settle` ((T, 2) the feet touching the
     pad and the UAV's tilt in rad at the settle check; nan without one), `window_s` (the scored mission's
-    length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided.
+    length). Non-finite trials: nan metrics. `progress(k)`: k more trials decided. With `trajectory_of` = i
+    (0-based), also `trajectory`: trial i's flight as a `Trajectory` (numpy; its frames from the launch to the
+    outcome, with `landing`), from the same run.
     """
     try:
         hash(lander)
@@ -296,7 +312,7 @@ def run_missions(
     n = len(seeds)
     chunk, padded, mesh = chunks(n)
     limit = max_decisions(env.task)
-    outs = []
+    outs, recorded = [], {}
     for start in range(0, padded.size, chunk):
         idx = padded[start : start + chunk]
         sea = sea_states(np.asarray(wind_speed)[idx], np.asarray(wind_direction_deg)[idx], np.asarray(seeds)[idx])
@@ -305,6 +321,8 @@ def run_missions(
         memory, record = lander.init(chunk), _record_init(state)
         real = np.arange(chunk) < n - start  # padding repeats trials: not counted twice
         decided = np.zeros(chunk, bool)
+        traced = trajectory_of is not None and start <= trajectory_of < start + chunk
+        trace_env, flown = (trajectory_of or 0) % chunk, []
         for _ in range(0, limit, FLY_CHUNK):
             done = np.asarray(state.done) > 0
             if progress is not None and np.any(done & ~decided & real):
@@ -312,10 +330,17 @@ def run_missions(
             decided = done
             if np.all(done):
                 break
-            state, memory, record = fly(env, lander, state, memory, record, FLY_CHUNK)
+            state, memory, record, frames = fly(env, lander, state, memory, record, FLY_CHUNK, trace_env)
+            if traced and not done[trace_env]:
+                flown.append(jax.device_get(frames))
         if progress is not None and np.any(~decided & real):
             progress(int(np.sum(~decided & real)))
         outs.append(jax.device_get(record))
+        if traced:  # the decisions until its outcome was decided (every one scored, or the last before non-finite)
+            frames, landing = jax.tree.map(lambda *x: np.concatenate(x)[: int(outs[-1]["samples"][trace_env])], *flown)
+            one_sea = jax.device_get(jax.tree.map(lambda x: x[trace_env], sea))
+            recorded["trajectory"] = Trajectory(frames, one_sea, 1.0 / env.task.decision_hz,
+                                                start_s=env.warmup_steps * env.sim.config.control_dt, landing=landing)
     out = {k: np.concatenate([o[k] for o in outs])[:n] for k in outs[0]}
     nonfinite = np.asarray(out["nonfinite"], bool)
     samples = np.maximum(out["samples"], 1)
@@ -331,7 +356,7 @@ def run_missions(
         "touchdown_mps": np.where(nonfinite[:, None], np.nan, np.asarray(out["touchdown_speed"], np.float64)),
         "settle": np.where(nonfinite[:, None], np.nan, np.asarray(out["settle"], np.float64)),
         "window_s": np.asarray(out["samples"], np.float64) / env.task.decision_hz,
-    }
+    } | recorded
 
 
 __all__ = [

@@ -103,7 +103,7 @@ def rollout_metrics(
         command, memory = act(params, observe(sim, state), memory)
         state = sim.step(state, command)
         deck, nest = jax.vmap(sim.tilts)(state)
-        frame = trial_frame(sim, state, command, (deck, nest), trajectory_env) if trajectory else None
+        frame = trial_frame(sim, state, command.platform_rate, (deck, nest), trajectory_env) if trajectory else None
         bad = sums["nonfinite"] | state.nonfinite
         scored = (i >= warmup_steps) & ~bad
         add = lambda x: jnp.where(scored, x, 0.0)  # noqa: E731

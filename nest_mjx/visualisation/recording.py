@@ -12,10 +12,11 @@ On the `sim_time` timeline (s from sensor power-on), at the control rate unless 
   [-1, 1]), `/series/thrust` (N).
 The recording's `trial` property holds the conditions and the metrics printed for it.
 
-Extension point for the UAV: once `model.model_spec` holds it, the quadrotor is logged and
-animated with no change here (every body comes from the model, every joint from qpos); what
-else it brings (its trajectory, the RGB / thermal / LiDAR images the policy saw) is one more
-function `part(rec, replay)` appended to `PARTS`, and one more view in `blueprint`.
+A mission's recording (`eval.py --rerun` without `--mission off`) is of its flight, from the
+launch to the outcome, at the 10 Hz decision rate: the simulator there holds the UAV, so
+`model.model_spec` holds the quadrotor and it is animated like every other body from qpos;
+`log_landing` adds `/uav/{rgb,thermal,lidar}` (the images the lander acted on, at each
+decision's start), `/uav/path` (its flown path, static) and `/series/landing/action`.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from rerun.mjcf import MjcfTree
 
 from nest_mjx.evaluation.trajectory import Trajectory
 from nest_mjx.sim.simulator import Simulator
+from nest_mjx.uav.quadrotor import UAV_JOINT
 from nest_mjx.vessel.mjcf import HULL_BODY, THRUSTERS
 from nest_mjx.visualisation.model import model_spec
 from nest_mjx.visualisation.sea_mesh import SeaPatch, sea_frames
@@ -61,7 +63,7 @@ class Replay(NamedTuple):
         """The `sim_time` column of the given control steps (all by default): the end of each step."""
         count = self.trajectory.frames.wave_time.shape[0]
         steps = np.arange(count) if steps is None else steps
-        return rr.TimeColumn(TIMELINE, duration=(steps + 1) * self.trajectory.control_dt)
+        return rr.TimeColumn(TIMELINE, duration=self.trajectory.start_s + (steps + 1) * self.trajectory.frame_dt)
 
 
 def log_model(rec: rr.RecordingStream, replay: Replay) -> None:
@@ -119,20 +121,51 @@ def log_series(rec: rr.RecordingStream, replay: Replay) -> None:
         rec.send_columns(entity, indexes=[replay.times()], columns=rr.Scalars.columns(scalars=values[entity]))
 
 
+def log_landing(rec: rr.RecordingStream, replay: Replay) -> None:
+    """A mission's UAV side (nothing for a stabiliser trial): the RGB, thermal and LiDAR images the lander acted on,
+    stamped at each decision's start (a dropped modality as delivered: blank), its path, and its action ids."""
+    landing = replay.trajectory.landing
+    if landing is None:
+        return
+    count = landing.action.shape[0]
+    seen = replay.times(np.arange(count) - 1)  # rendered at the decision's start: the end of the one before
+    rgb = (255.0 * np.clip(np.asarray(landing.rgb), 0.0, 1.0)).astype(np.uint8)
+    thermal = (255.0 * np.clip(np.asarray(landing.thermal), 0.0, 1.0)).astype(np.uint8)
+    lidar = np.asarray(landing.lidar, np.float32)
+    for name, images, kind in (("rgb", rgb, rr.ColorModel.RGB), ("thermal", thermal, rr.ColorModel.L)):
+        rec.log(f"uav/{name}", rr.Image.from_fields(format=rr.components.ImageFormat(
+            width=images.shape[2], height=images.shape[1], color_model=kind, channel_datatype=rr.ChannelDatatype.U8)),
+            static=True)
+        rec.send_columns(f"uav/{name}", indexes=[seen], columns=rr.Image.columns(buffer=images.reshape(count, -1)))
+    rec.log("uav/lidar", rr.DepthImage.from_fields(format=rr.components.ImageFormat(
+        width=lidar.shape[2], height=lidar.shape[1], channel_datatype=rr.ChannelDatatype.F32), meter=1.0), static=True)
+    rec.send_columns("uav/lidar", indexes=[seen], columns=rr.DepthImage.columns(buffer=lidar.reshape(count, -1)))
+    adr = int(replay.sim.model.jnt_qposadr[replay.sim.model.joint(UAV_JOINT).id])
+    path = np.asarray(replay.trajectory.frames.qpos)[:, adr : adr + 3]
+    rec.log("uav/path", rr.LineStrips3D([path], colors=[(250, 220, 60)]), rr.CoordinateFrame("world"), static=True)
+    rec.log("series/landing/action", rr.SeriesPoints(names=["action id"]), static=True)
+    rec.send_columns("series/landing/action", indexes=[seen],
+                     columns=rr.Scalars.columns(scalars=np.asarray(landing.action, np.float64)))
+
+
 Part = Callable[[rr.RecordingStream, Replay], None]
-PARTS: tuple[Part, ...] = (log_model, log_sea, log_wind, log_thrusters, log_series)
+PARTS: tuple[Part, ...] = (log_model, log_sea, log_wind, log_thrusters, log_series, log_landing)
 
 
-def blueprint(tree: MjcfTree) -> rrb.Blueprint:
+def blueprint(tree: MjcfTree, mission: bool = False) -> rrb.Blueprint:
     """3D scene (the MJCF's flat ground plane hidden under the sea; the eye on the vessel from astern, to port) beside
-    the time series, one view per title."""
+    the time series, one view per title; a mission adds the UAV's three images in a column and its actions."""
     hidden = [f"- {path}" for path in tree.get_visual_geometry_paths("world")]
-    titles = dict.fromkeys(title for title, _ in SERIES.values())
-    plots = [rrb.TimeSeriesView(name=title, contents=[f"+ /{e}" for e, (t, _) in SERIES.items() if t == title])
+    series = SERIES | ({"series/landing/action": ("lander actions", ["action id"])} if mission else {})
+    titles = dict.fromkeys(title for title, _ in series.values())
+    plots = [rrb.TimeSeriesView(name=title, contents=[f"+ /{e}" for e, (t, _) in series.items() if t == title])
              for title in titles]
     eye = rrb.EyeControls3D(position=[-9.0, -7.0, 4.0], look_target=[0.0, 0.0, 0.5], eye_up=[0.0, 0.0, 1.0])
-    scene = rrb.Spatial3DView(name="trial", origin="/", contents=["+ /**", "- /series/**", *hidden], eye_controls=eye)
-    return rrb.Blueprint(rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]),
+    scene = rrb.Spatial3DView(name="trial", origin="/", contents=["+ /**", "- /series/**", "- /uav/rgb", "- /uav/thermal",
+                                                                 "- /uav/lidar", *hidden], eye_controls=eye)
+    images = [rrb.Spatial2DView(name=name, origin=f"/uav/{name}") for name in ("rgb", "thermal", "lidar")] if mission else []
+    columns = [scene, *([rrb.Vertical(*images)] if images else []), rrb.Vertical(*plots)]
+    return rrb.Blueprint(rrb.Horizontal(*columns, column_shares=[3, 1, 2] if images else [3, 2]),
                          rrb.TimePanel(timeline=TIMELINE), collapse_panels=True)
 
 
@@ -155,7 +188,7 @@ def record_trial(sim: Simulator, trajectory: Trajectory, *, path: str | None = N
     if spawn:
         rec.spawn(connect=False)
     sinks = ([rr.FileSink(path)] if path is not None else []) + ([rr.GrpcSink()] if spawn else [])
-    rec.set_sinks(*sinks, default_blueprint=blueprint(replay.tree))
+    rec.set_sinks(*sinks, default_blueprint=blueprint(replay.tree, mission=trajectory.landing is not None))
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     if properties:
         rec.send_property("trial", rr.AnyValues(**properties))
@@ -167,5 +200,5 @@ def record_trial(sim: Simulator, trajectory: Trajectory, *, path: str | None = N
         rec.disconnect()
 
 
-__all__ = ["PARTS", "Part", "Replay", "SERIES", "TIMELINE", "blueprint", "log_model", "log_sea", "log_series",
-           "log_thrusters", "log_wind", "record_trial"]
+__all__ = ["PARTS", "Part", "Replay", "SERIES", "TIMELINE", "blueprint", "log_landing", "log_model", "log_sea",
+           "log_series", "log_thrusters", "log_wind", "record_trial"]

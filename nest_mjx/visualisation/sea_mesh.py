@@ -63,7 +63,7 @@ def _surface(grid: WaveGrid, sea: SeaState, times: jax.Array, xy: jax.Array) -> 
 
 def sea_frames(grid: WaveGrid, layout: ModelLayout, trajectory: Trajectory, patch: SeaPatch = SeaPatch()) -> SeaFrames:
     """The patch around the hull every `patch.stride` control steps of the trial, from its own wave field."""
-    steps = np.arange(0, trajectory.frames.wave_time.shape[0], patch.stride(trajectory.control_dt))
+    steps = np.arange(0, trajectory.frames.wave_time.shape[0], patch.stride(trajectory.frame_dt))
     cell = patch.extent_m / patch.cells
     hull_xy = np.asarray(trajectory.frames.qpos)[steps, layout.hull_qpos : layout.hull_qpos + 2]
     centre = np.round(hull_xy / cell) * cell
