@@ -469,3 +469,14 @@ def test_readme_quotes_the_shipped_landers_records() -> None:
     landed = [paper[s]["success"]["landed"] for s in PRESETS]
     _check("README.md", rf"lands {NUMBER} of the\s+paper's 15 against", [sum(landed)])
     _check("README.md", rf"\(the default, commit `88539d3`, 262 s on the shared box\) {triple}\.", landed)
+
+
+@pytest.mark.parametrize("modality, label", [("visual", "visual (RGB)"), ("thermal", "thermal"), ("lidar", "LiDAR")])
+def test_the_forced_out_modality_rows_are_their_records(modality: str, label: str) -> None:
+    """BENCHMARKS.md's landed counts with one modality forced out are the `eval.py --degrade` records'."""
+    record = _eval_record(f"cpu-lander-degrade-paper/paper_degrade_{modality}.json")
+    assert record["run"]["degrade"] == modality and record["run"]["lander"] == "learned"
+    seas = record["summary"]["sea_states"]
+    triple = r" / ".join([NUMBER] * 3)
+    _check("BENCHMARKS.md", rf"\| {re.escape(label)} \| {triple} \| crashed_touchdown {triple}",
+           [seas[s]["success"]["landed"] for s in PRESETS] + [seas[s]["outcomes"]["crashed_touchdown"] for s in PRESETS])
