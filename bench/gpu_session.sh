@@ -4,7 +4,8 @@
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench brax suite extreme
+#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench missions degrade brax
+#           suite extreme
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -59,8 +60,21 @@ for stage in $stages; do
             for c in $active; do
                 step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --mission off --json "$out/ideal1000_$c.json"
             done ;;
-        landingbench)  # issue 13: nest_landing decisions/s at the target's batch and one below (~3 min of compile each)
-            step 560 landing_bench env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/landing_bench.py --batches 1024 4096 --json "$out/landing_bench.json" ;;
+        landingbench)  # issue 13: nest_landing decisions/s (env LANDING_BATCHES; ~1 min of compile each on an H200)
+            step 560 landing_bench env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/landing_bench.py \
+                --batches ${LANDING_BATCHES:-1024 4096} --json "$out/landing_bench.json" ;;
+        missions)  # issue 14: the whole mission over MISSION_TRIALS (default 200) per sea state on the SAC deck, the
+            # shipped lander and the two references (the shipped lander's took 185 s with compile on one H200)
+            for l in learned classical scripted; do
+                lander=$([ "$l" = learned ] && echo weights/lander.npz || echo "$l")
+                step 290 "missions_$l" env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller sac \
+                    --trials "${MISSION_TRIALS:-200}" --lander "$lander" --quiet --json "$out/mission_$l.json"
+            done ;;
+        degrade)  # issue 14: the shipped lander with one modality forced out, MISSION_TRIALS per sea state
+            for m in visual thermal lidar; do
+                step 290 "degrade_$m" env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller sac \
+                    --trials "${MISSION_TRIALS:-200}" --degrade "$m" --quiet --json "$out/degrade_$m.json"
+            done ;;
         brax)  # issue 16: Brax's own SAC beside ours on nest_stabiliser (~7-8 min; its policies scored later on the CPU)
             step 590 brax_peer python3 bench/brax_sac_peer.py --json "$out/brax_peer.json" ;;
         suite)  # issue 16: bench/run.py's stages (env SUITE_STAGES), kept in the ignored runs/suite so that a later call
