@@ -413,7 +413,8 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
 #: BENCHMARKS.md's 200-trial rows of the shipped lander and the classical one (session 16, one H200): label -> record.
 MISSION200 = "h200-lander-offset-11min"
 MISSION200_ROWS = {"learned (shipped), first run": "learned", "learned (shipped), second run": "learned_rerun",
-                   "classical, first run": "classical", "classical, second run": "classical_rerun"}
+                   "classical, first run": "classical", "classical, second run": "classical_rerun",
+                   "scripted (reference: ground truth)": "scripted"}
 
 
 @pytest.mark.parametrize("label", sorted(MISSION200_ROWS))
