@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         if mission:
             results, landing, env = _fly(parser, args, plan, learned.get("stabiliser", args.controller), degrade,
                                          lander_name, loaded_lander, shown | record)
-            task, sim = env.task, (env.sim if recorded is not None else None)
+            task, sim = env.task, env.sim
         else:
             sim = simulator(args.sensors, args.fault, args.warmup)
             results, landing = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,

@@ -475,7 +475,7 @@ def fake_mission(monkeypatch: pytest.MonkeyPatch, fake_trials: types.ModuleType,
 
     def mission_env(stabiliser, sensors="as-built", degrade="none", warmup_s=40.0):
         fake.envs.append(dict(stabiliser=stabiliser, sensors=sensors, degrade=degrade, warmup_s=warmup_s))
-        return types.SimpleNamespace(task=task)
+        return types.SimpleNamespace(task=task, sim=None)
 
     def run_missions(env, lander, wind_speed, wind_direction_deg, seeds, progress=None):
         tilts = fake_trials.run_trials("mission", wind_speed, wind_direction_deg, seeds, progress=progress)

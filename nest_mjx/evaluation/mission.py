@@ -228,7 +228,7 @@ def fly(env: NestLandingEnv, lander: Lander, state: State, memory: Any, record: 
     low-level `max_rate`, the stabiliser's mean command (the workspace's bound aside)."""
     privileged = bool(getattr(lander, "privileged", False))
     one_deg = jnp.deg2rad(1.0)
-    rate_scale = 1.0 / (env.sim.config.low_level.max_rate / env.task.decision_hz)
+    rate_scale = env.task.decision_hz / env.sim.config.low_level.max_rate  # setpoint change per decision -> command
 
     def one(carry, _):
         state, memory, record = carry
