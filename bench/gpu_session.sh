@@ -4,7 +4,7 @@
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench missions degrade brax
+#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench missions decks degrade brax
 #           suite extreme
 set -u
 root=$1
@@ -70,6 +70,12 @@ for stage in $stages; do
                 step 290 "missions_$l" env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller sac \
                     --trials "${MISSION_TRIALS:-200}" --lander "$lander" --quiet --json "$out/mission_$l.json"
             done ;;
+        decks)  # issue 13: both reference landers on every baseline deck, MISSION_TRIALS per sea state; four evaluations
+            # at once (their compiles are CPU-bound and only outcomes are kept, no timing), each logged to OUT/deck_C_L.log
+            for c in locked pid feedforward pid_ff; do for l in scripted classical; do echo "$c $l"; done; done |
+                step 590 decks xargs -P 4 -L 1 bash -c 'XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller "$2" \
+                    --trials "$0" --lander "$3" --quiet --json "$1/deck_$2_$3.json" > "$1/deck_$2_$3.log" 2>&1; echo "$2 $3 exit $?"' \
+                    "${MISSION_TRIALS:-200}" "$out" ;;
         degrade)  # issue 14: the shipped lander with one modality forced out, MISSION_TRIALS per sea state
             for m in visual thermal lidar; do
                 step 290 "degrade_$m" env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller sac \
