@@ -410,23 +410,101 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
     _check("BENCHMARKS.md", pattern, [ideal[s][k] for s in ("calm", "rough") for k in ("mean_deg", "ci95_deg")])
 
 
-#: BENCHMARKS.md's 200-trial rows of the shipped lander and the classical one (session 16, one H200): label -> record.
+#: BENCHMARKS.md's 200-trial rows of the shipped lander and the classical one (session 16, one H200) and the
+#: 1000-trial rows (session 17, one H200): label -> (record, trials per sea state).
 MISSION200 = "h200-lander-offset-11min"
-MISSION200_ROWS = {"learned (shipped), first run": "learned", "learned (shipped), second run": "learned_rerun",
-                   "classical, first run": "classical", "classical, second run": "classical_rerun",
-                   "scripted (reference: ground truth)": "scripted"}
+MISSION1000 = "h200-decks-missions1000"
+RANDOM_TRIAL_ROWS = {"learned (shipped), first run": (f"{MISSION200}/mission200_learned.json.gz", 200),
+                "learned (shipped), second run": (f"{MISSION200}/mission200_learned_rerun.json.gz", 200),
+                "classical, first run": (f"{MISSION200}/mission200_classical.json.gz", 200),
+                "classical, second run": (f"{MISSION200}/mission200_classical_rerun.json.gz", 200),
+                "scripted (reference: ground truth)": (f"{MISSION200}/mission200_scripted.json.gz", 200),
+                "learned (shipped), 1000": (f"{MISSION1000}/mission1000_learned.json.gz", 1000),
+                "classical, 1000": (f"{MISSION1000}/mission1000_classical.json.gz", 1000),
+                "scripted (reference: ground truth), 1000": (f"{MISSION1000}/mission1000_scripted.json.gz", 1000)}
+TRIPLE = r" / ".join([NUMBER] * 3)
 
 
-@pytest.mark.parametrize("label", sorted(MISSION200_ROWS))
-def test_the_200_trial_lander_rows_are_their_records(label: str) -> None:
-    """A row of the 200-trials-per-sea-state lander table (landed %, centre distance, time) is its record's summary."""
-    record = _eval_record(f"{MISSION200}/mission200_{MISSION200_ROWS[label]}.json.gz")
+@pytest.mark.parametrize("label", sorted(RANDOM_TRIAL_ROWS))
+def test_the_lander_rows_over_random_trials_are_their_records(label: str) -> None:
+    """A row of the 200- or 1000-trials-per-sea-state lander tables (landed %, centre distance, time) is its record's."""
+    relative, trials = RANDOM_TRIAL_ROWS[label]
+    record = _eval_record(relative)
     seas = record["summary"]["sea_states"]
-    assert record["run"]["trials"] == 200 and record["run"]["lander"] == MISSION200_ROWS[label].split("_")[0]
-    triple = r" / ".join([NUMBER] * 3)
+    assert record["run"]["trials"] == trials and record["run"]["lander"] == re.split(r"[ ,]", label)[0]
+    assert record["run"]["controller"] == "sac" and record["run"]["degrade"] == "none"
     values = [seas[s]["success"]["rate_pct"] for s in PRESETS]
     values += [seas[s][key]["mean"] for key in ("center_distance_m", "time_s") for s in PRESETS]
-    _check("BENCHMARKS.md", rf"\| {re.escape(label)} \| {triple} \| {triple} \| {triple} \|", values)
+    _check("BENCHMARKS.md", rf"\| {re.escape(label)} \| {TRIPLE} \| {TRIPLE} \| {TRIPLE} \|", values)
+
+
+def _deck_record(deck: str, lander: str) -> dict:
+    """Session 17's 200-trial record of a reference lander on a baseline deck; the SAC deck's is session 16's."""
+    if deck == "sac":
+        return _eval_record(f"{MISSION200}/mission200_{lander}.json.gz")
+    return _eval_record(f"{MISSION1000}/deck_{deck}_{lander}.json.gz")
+
+
+@pytest.mark.parametrize("deck", ["locked", "pid", "feedforward", "pid_ff", "sac"])
+def test_the_deck_rows_are_their_records(deck: str) -> None:
+    """A row of the every-deck table: both references' landed % and the Nest tilt of the scripted missions."""
+    scripted, classical = _deck_record(deck, "scripted"), _deck_record(deck, "classical")
+    for record, lander in ((scripted, "scripted"), (classical, "classical")):
+        assert (record["run"]["controller"], record["run"]["lander"], record["run"]["trials"]) == (deck, lander, 200)
+    values = [r["summary"]["sea_states"][s]["success"]["rate_pct"] for r in (scripted, classical) for s in PRESETS]
+    values += [scripted["summary"]["sea_states"][s]["mean_nest_tilt_deg"]["mean"] for s in PRESETS]
+    _check("BENCHMARKS.md", rf"\| {deck} \| {TRIPLE} \| {TRIPLE} \| {TRIPLE} \|", values)
+
+
+def test_no_deck_changes_the_landing_rate_as_benchmarks_says(load_script) -> None:
+    """The every-deck paragraph: paired against the SAC deck, no split's McNemar p is below 0.09, and its quoted two."""
+    bench = load_script("bench/paired_trials.py", "paired_trials_for_decks")
+    trials = lambda deck, lander: _deck_record(deck, lander)["trials"]  # noqa: E731
+    splits = {(deck, lander): bench.paired_landings(trials("sac", lander), trials(deck, lander))
+              for deck in ("locked", "pid", "feedforward", "pid_ff") for lander in ("scripted", "classical")}
+    assert min(row["p_value"] for split in splits.values() for row in split.values()) >= 0.09
+    locked, pid_ff = splits["locked", "classical"]["rough"], splits["pid_ff", "scripted"]["rough"]
+    calm = splits["locked", "classical"]["calm"]
+    pattern = (rf"SAC deck only {NUMBER} against locked deck only {NUMBER}, p = {NUMBER}; the smallest p, scripted, "
+               rf"rough: SAC deck only {NUMBER} against pid_ff's only {NUMBER}, p = {NUMBER}\). Single outcomes do "
+               rf"change with the deck \({NUMBER} of the classical")
+    _check("BENCHMARKS.md", pattern, [locked["a_only"], locked["b_only"], locked["p_value"], pid_ff["a_only"],
+                                      pid_ff["b_only"], pid_ff["p_value"], calm["a_only"] + calm["b_only"]])
+
+
+def test_the_1000_trial_paired_landings_are_what_the_script_prints(load_script) -> None:
+    """The 1000-trial paragraph's paired counts (learned vs classical with p, scripted vs learned) and outcomes."""
+    bench = load_script("bench/paired_trials.py", "paired_trials_for_1000")
+    trials = lambda name: _eval_record(f"{MISSION1000}/mission1000_{name}.json.gz")["trials"]  # noqa: E731
+    learned = bench.paired_landings(trials("learned"), trials("classical"))
+    scripted = bench.paired_landings(trials("scripted"), trials("learned"))
+    pattern = (rf"learned-only against classical-only landings: calm {NUMBER} against {NUMBER} \(p = ([0-9.e+-]+)\), "
+               rf"moderate {NUMBER} against {NUMBER} \(p = ([0-9.e+-]+)\), rough {NUMBER} against {NUMBER} "
+               rf"\(p = ([0-9.e+-]+)\); scripted-only against learned-only: {NUMBER} against {NUMBER}, {NUMBER} against "
+               rf"{NUMBER}, {NUMBER} against {NUMBER}\.")
+    printed = [float(p) for p in _quoted("BENCHMARKS.md", pattern)]
+    counts = [learned[s][k] for s in PRESETS for k in ("a_only", "b_only")]
+    assert printed[0:2] + printed[3:5] + printed[6:8] == counts, (printed, counts)
+    assert printed[2:9:3] == pytest.approx([learned[s]["p_value"] for s in PRESETS], rel=0.05)
+    assert printed[9:] == [scripted[s][k] for s in PRESETS for k in ("a_only", "b_only")]
+    rough = _eval_record(f"{MISSION1000}/mission1000_scripted.json.gz")["summary"]["sea_states"]["rough"]["outcomes"]
+    calm = _eval_record(f"{MISSION1000}/mission1000_scripted.json.gz")["summary"]["sea_states"]["calm"]["success"]
+    _check("BENCHMARKS.md", rf"The scripted reference lands \*\*{NUMBER} of {NUMBER} calm-sea trials\*\*",
+           [calm["landed"], calm["trials"]])
+    _check("BENCHMARKS.md", rf"\(rough: {NUMBER} hull strikes, {NUMBER} touchdowns outside the limits\)",
+           [rough["crashed_hull"], rough["crashed_touchdown"]])
+
+
+def test_the_200_trial_forced_out_rates_are_their_records() -> None:
+    """The 200-trial sentence on one modality forced out: each run's landed % per sea state."""
+    values = []
+    for modality in ("visual", "thermal", "lidar"):
+        record = _eval_record(f"{MISSION1000}/degrade200_{modality}.json.gz")
+        assert (record["run"]["degrade"], record["run"]["trials"], record["run"]["lander"]) == (modality, 200, "learned")
+        values += [record["summary"]["sea_states"][s]["success"]["rate_pct"] for s in PRESETS]
+    pattern = (rf"without the RGB camera {TRIPLE} % landed, without the thermal camera {TRIPLE} %, without the LiDAR "
+               rf"{TRIPLE} %")
+    _check("BENCHMARKS.md", pattern, values)
 
 
 def test_the_paired_landing_counts_are_what_the_script_prints(load_script) -> None:
@@ -466,6 +544,9 @@ def test_readme_quotes_the_shipped_landers_records() -> None:
     rates = [_eval_record(f"{MISSION200}/mission200_{name}.json.gz")["summary"]["sea_states"][s]["success"]["rate_pct"]
              for name in ("learned", "classical") for s in PRESETS]
     _check("README.md", rf"{triple} % against the classical lander's {triple} % on the same seeds", rates)
+    rates = [_eval_record(f"{MISSION1000}/mission1000_{name}.json.gz")["summary"]["sea_states"][s]["success"]["rate_pct"]
+             for name in ("learned", "classical", "scripted") for s in PRESETS]
+    _check("README.md", rf"over 1000 per sea state {triple} % against {triple} %, the scripted reference {triple} %", rates)
     paper = _eval_record(LANDER_ROWS["learned, H200 11 min with the offset term (shipped)"])["summary"]["sea_states"]
     landed = [paper[s]["success"]["landed"] for s in PRESETS]
     _check("README.md", rf"lands {NUMBER} of the\s+paper's 15 against", [sum(landed)])
