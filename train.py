@@ -41,7 +41,7 @@ from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
 from nest_mjx.cli import (RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float, nonnegative_float, positive_float,
-                          positive_int, seed, use_compilation_cache)
+                          positive_int, residual_scale, seed, use_compilation_cache)
 
 
 # --- what each agent's run needs: its default size, its trainer, its logged row and its export -----------------
@@ -92,7 +92,7 @@ def default_size(agent: str, gpu: bool) -> tuple[int, Callable[[int], int]]:
 
 def stabiliser_recipe(settings: dict) -> Recipe:
     """The SAC deck stabiliser on `nest_stabiliser` (settings: sea, envs, steps, seed, episode_steps, sensors,
-    learn_after, base)."""
+    learn_after, base, residual_scale)."""
     import jax
 
     from agents.export import actor_policy
@@ -122,7 +122,8 @@ def stabiliser_recipe(settings: dict) -> Recipe:
     )
     base = None if settings["base"] == "none" else settings["base"]
     env = make_training_env(settings["sea"], settings["episode_steps"], SimConfig(sensors=SENSOR_SUITES[settings["sensors"]]),
-                            learn_after_s=settings["learn_after"], base=base)
+                            learn_after_s=settings["learn_after"], base=base,
+                            residual_scale=settings.get("residual_scale", RESIDUAL_SCALE))  # none without a base
     init_fn, epoch_fn = make_train(env, config)
 
     def row(m: dict, elapsed: float) -> dict:
@@ -146,8 +147,9 @@ def stabiliser_recipe(settings: dict) -> Recipe:
         ts = state.train_state
         if base is None:
             return actor_policy(ts.actor, ts.normalizer, config.sac.activation, config.sac.obs_clip)
-        return actor_policy(ts.actor, ts.normalizer, config.sac.activation, config.sac.obs_clip, -RESIDUAL_SCALE,
-                            RESIDUAL_SCALE, linear_form(base, env.unwrapped.sim))
+        scale = env.unwrapped.residual_scale
+        return actor_policy(ts.actor, ts.normalizer, config.sac.activation, config.sac.obs_clip, -scale, scale,
+                            linear_form(base, env.unwrapped.sim))
 
     return Recipe("stabiliser", config, init_fn, epoch_fn, row, line, export, ("efficacy_pct", "efficacy"),
                   (("efficacy_pct", "training efficacy (%)"),))
@@ -202,7 +204,8 @@ RECIPES = {"stabiliser": stabiliser_recipe, "lander": lander_recipe}
 
 SEAS = ("calm", "moderate", "rough", "mixed")
 CHECKPOINT_SECONDS = 120.0  # default wall time between checkpoints (the replay buffer makes them large)
-RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "base", "stabiliser")  # a run keeps them; --resume may only repeat them
+#: a run keeps them; --resume may only repeat them
+RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "base", "residual_scale", "stabiliser")
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SHIPPED_STABILISER = os.path.join(ROOT, "weights", "stabiliser.npz")
 AGENT_CHOICES = (*AGENTS, "all")
@@ -231,6 +234,10 @@ def _parser() -> OneLineParser:
     parser.add_argument("--base", choices=("none", *RESIDUAL_BASES),
                         help="the stabiliser learns a residual on this tuned baseline's command (default none: it "
                         "commands the platform itself; --resume keeps the run's own)")
+    parser.add_argument("--residual-scale", type=residual_scale, metavar="S",
+                        help="with --base: the residual's reach, its action in [-1, 1] times S added to the base's "
+                        "command in [-1, 1] (default 0.25, nest_mjx.envs.stabiliser.RESIDUAL_SCALE; --resume keeps "
+                        "the run's own)")
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
     parser.add_argument("--quiet", action="store_true",
@@ -260,6 +267,10 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
         recorded.setdefault("learn_after", 0.0)  # a run from before --learn-after learned from every step
         recorded.setdefault("base", "none")  # a run from before --base commanded the platform itself
+        if recorded["base"] != "none":
+            from nest_mjx.envs.stabiliser import RESIDUAL_SCALE
+
+            recorded.setdefault("residual_scale", RESIDUAL_SCALE)  # a residual from before --residual-scale: that reach
     import jax
 
     if recorded.setdefault("devices", 1) != jax.device_count():  # its envs and replay rows split over that many
@@ -268,8 +279,9 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
     for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
         given = getattr(args, flag)
         if given is not None and given != recorded.get(flag):
-            why = f"trains with {recorded[flag]!r}" if flag in recorded else f"({recorded['agent']}) takes no --{flag}"
-            parser.error(f"--{flag} {given}: the run in {args.resume!r} {why} (--resume keeps the run's settings)")
+            name = flag.replace("_", "-")
+            why = f"trains with {recorded[flag]!r}" if flag in recorded else f"({recorded['agent']}) takes no --{name}"
+            parser.error(f"--{name} {given}: the run in {args.resume!r} {why} (--resume keeps the run's settings)")
     return recorded
 
 
@@ -292,11 +304,14 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
     common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0,
               "devices": jax.device_count()}
     if agent == "stabiliser":
+        from nest_mjx.envs.stabiliser import RESIDUAL_SCALE
         from nest_mjx.sensors.settling import WARMUP_S
 
         learn_after = WARMUP_S if args.learn_after is None else args.learn_after
-        return common | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built", "learn_after": learn_after,
-                         "base": args.base or "none", "device": jax.devices()[0].device_kind}
+        residual = {"residual_scale": args.residual_scale or RESIDUAL_SCALE} if args.base not in (None, "none") else {}
+        return common | residual | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built",
+                                    "learn_after": learn_after, "base": args.base or "none",
+                                    "device": jax.devices()[0].device_kind}
     return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
 
 
@@ -323,6 +338,10 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
         parser.error(f"--learn-after {args.learn_after:g} is the stabiliser's; the lander learns from every decision")
     if args.base is not None and args.agent == "lander":
         parser.error(f"--base {args.base} is the stabiliser's; the lander lands on --stabiliser's policy file")
+    if args.residual_scale is not None and args.agent == "lander":
+        parser.error(f"--residual-scale {args.residual_scale:g} is the stabiliser's residual's reach")
+    if args.residual_scale is not None and not args.resume and args.base in (None, "none"):
+        parser.error(f"--residual-scale {args.residual_scale:g} scales a residual: it needs --base (e.g. --base pid_ff)")
     if args.resume and os.path.isfile(os.path.join(args.resume, "config.json")):  # a single agent's run
         settings, folder = _settings(args, parser)
         if args.agent not in (None, settings["agent"]):

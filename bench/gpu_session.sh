@@ -4,8 +4,8 @@
 # A device call lasts at most 600 s: `train tune trials1000` with 2 training minutes (195 + 200 +
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
-#   stages: sim fft sweepsmall coldstart tune train lander paper trials1000 ideal landingbench missions decks degrade brax
-#           suite extreme
+#   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
+#           decks degrade brax suite extreme
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -48,6 +48,15 @@ for stage in $stages; do
         lander)
             step "$(awk "BEGIN {print int(60 * $minutes + 150)}")" lander python3 train.py --agent lander --stabiliser "$policy" --sea rough --max-minutes "$minutes" --out "$out/lander"
             rm -f "$out/lander/checkpoint.npz" ;;
+        residualgrid)  # issue 11: SAC as a residual on pid_ff at each reach of RESIDUAL_SCALES (default "0.1 0.5"), trained
+            # TRAIN_MINUTES each, then 1000 trials each; bench/residual_scale.py pairs them with pid_ff's record
+            for s in ${RESIDUAL_SCALES:-0.1 0.5}; do
+                step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" "train_residual_$s" python3 train.py --agent stabiliser \
+                    --sea mixed --base pid_ff --residual-scale "$s" --max-minutes "$minutes" --quiet --out "$out/residual_$s"
+                rm -f "$out/residual_$s/checkpoint.npz" "$out/residual_$s/log.txt"
+                step 110 "trials1000_residual_$s" python3 eval.py --controller sac --weights "$out/residual_$s/policy.npz" \
+                    --trials 1000 --mission off --json "$out/trials1000_residual_$s.json"
+            done ;;
         paper)
             for c in $controllers; do
                 step 90 "paper_$c" python3 eval.py --controller "$c" $(weights "$c") --trials paper --mission off --json "$out/paper_$c.json"

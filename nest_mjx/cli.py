@@ -63,6 +63,11 @@ def positive_float(text: str) -> float:
     return _converted(text, float, lambda v: math.isfinite(v) and v > 0.0, "a positive number")
 
 
+def residual_scale(text: str) -> float:
+    """A residual's reach: a number in (0, 1] (a share of the full platform rate)."""
+    return _converted(text, float, lambda v: 0.0 < v <= 1.0, "a number in (0, 1]")
+
+
 def nonnegative_float(text: str) -> float:
     """A finite number >= 0."""
     return _converted(text, float, lambda v: math.isfinite(v) and v >= 0.0, "a number >= 0")

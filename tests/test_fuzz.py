@@ -120,7 +120,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--steps": [600, 1], "--seed": [0, 7], "--out": [str(root / "new-run"), run], "--resume": [run],
         "--max-minutes": [0.5], "--sensors": ["as-built", "ideal"], "--checkpoint-every": [0, 30],
         "--stabiliser": [str(ROOT / "weights" / "stabiliser.npz")], "--quiet": [None], "--learn-after": [0, 2.5],
-        "--base": ["none", "pid_ff"],
+        "--base": ["none", "pid_ff"], "--residual-scale": [0.1, 0.25],
     }
     bad = {
         "--agent": ["critic"], "--sea": ["stormy"], "--envs": [0, -3, "1e3", 193, "many"],
@@ -130,6 +130,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--max-minutes": [0, -1, "nan", "inf"], "--sensors": ["perfect"], "--checkpoint-every": [-1, "nan", "soon"],
         "--stabiliser": [str(f["torn"]), str(root / "none.npz")], "--frobnicate": ["1"],
         "--learn-after": [-1, "nan", "inf", "soon"], "--base": ["feedforward", "sac"],
+        "--residual-scale": [0, -0.1, 1.5, "nan"],
     }
     return good, bad
 
@@ -141,6 +142,8 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
                 "--learn-after": 0, "--base": "none"}  # the fixture's run predates --learn-after: it learned from every step
     if resume and any(flags.get(k, v) != v for k, v in recorded.items()):
         return "a flag differs from the resumed run's"
+    if resume and "--residual-scale" in flags:
+        return "--residual-scale on resuming a run without a base"
     if resume and agent in ("lander", "all") or resume and "--stabiliser" in flags:
         return "the resumed run is a stabiliser's"
     if resume and "--out" in flags and flags["--out"] != resume:
@@ -155,6 +158,8 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
         return "--learn-after with --agent lander (the stabiliser's)"
     if "--base" in flags and agent == "lander":
         return "--base with --agent lander (the stabiliser's)"
+    if "--residual-scale" in flags and (agent == "lander" or flags.get("--base", "none") == "none"):
+        return "--residual-scale without a base (or with --agent lander)"
     if not resume and flags.get("--steps", 600) < flags.get("--envs", 16 if agent == "lander" else 32):
         return "fewer steps than envs"
     return None

@@ -121,13 +121,13 @@ def test_staggered_first_episodes_end_apart(env_reset) -> None:
 def test_a_residual_env_and_its_exported_file_send_the_same_commands() -> None:
     """On `base="pid_ff"` the action is a correction to pid_ff: the env stepped with a constant action and the
     exported file form of the same policy (a network whose output is that action, the base in linear form), run by
-    eval.py's `policy_stabiliser` in the simulator, move the Nest alike; and the correction does move it."""
+    eval.py's `policy_stabiliser` in the simulator, move the Nest alike; and the correction does move it. At a reach
+    other than the default `RESIDUAL_SCALE` (train.py --residual-scale), as train.py exports it."""
     from agents.inference import Policy
     from eval import policy_stabiliser
     from nest_mjx.control.stabilisers import closed_loop, linear_form
-    from nest_mjx.envs.stabiliser import RESIDUAL_SCALE
-
-    env = NestStabiliserEnv("rough", base="pid_ff")
+    scale = 0.4  # not RESIDUAL_SCALE (0.25)
+    env = NestStabiliserEnv("rough", base="pid_ff", residual_scale=scale)
     steps, unit = 30, np.array([0.6, -0.4], np.float32)
     start = env.reset(jax.random.PRNGKey(4))
 
@@ -141,13 +141,15 @@ def test_a_residual_env_and_its_exported_file_send_the_same_commands() -> None:
     residual, plain = np.asarray(run(jnp.asarray(unit))), np.asarray(run(jnp.zeros(2)))
     zeros = [np.zeros((10, 2), np.float32)]
     file = Policy.from_parts(zeros, [np.arctanh(unit)], "relu", np.zeros(10), np.ones(10), 5.0,
-                             -RESIDUAL_SCALE, RESIDUAL_SCALE, linear_form("pid_ff", env.sim))
-    np.testing.assert_allclose(file(np.zeros(10)), RESIDUAL_SCALE * unit, atol=1e-6)
+                             -env.residual_scale, env.residual_scale, linear_form("pid_ff", env.sim))
+    np.testing.assert_allclose(file(np.zeros(10)), scale * unit, atol=1e-6)
     batched = jax.tree.map(lambda x: x[None], start.pipeline_state)
     record = lambda s: (s.setpoint.roll[0], s.setpoint.pitch[0])  # noqa: E731
     loop = jax.jit(lambda: closed_loop(env.sim, policy_stabiliser(file), batched, steps, record),
                    compiler_options=CHEAP_COMPILE)
     np.testing.assert_allclose(np.asarray(loop()), residual, atol=1e-5)
-    assert np.abs(residual - plain).max() > 0.1 * RESIDUAL_SCALE * env.sim.config.low_level.max_rate * env.sim.config.control_dt
+    assert np.abs(residual - plain).max() > 0.1 * scale * env.sim.config.low_level.max_rate * env.sim.config.control_dt
     with pytest.raises(ValueError, match="base"):
         NestStabiliserEnv("rough", base="feedforward")
+    with pytest.raises(ValueError, match="residual_scale"):
+        NestStabiliserEnv("rough", base="pid_ff", residual_scale=0.0)

@@ -217,7 +217,7 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 
 
 @pytest.mark.parametrize("flag", [["--sea", "rough"], ["--seed", "1"], ["--envs", "4"], ["--steps", "800"],
-                                  ["--out", "runs/elsewhere"]])
+                                  ["--out", "runs/elsewhere"], ["--residual-scale", "0.1"]])
 def test_a_flag_that_resume_would_ignore_is_refused_and_nothing_written(run_folder: Path, flag: list[str]) -> None:
     before = _snapshot(run_folder)
     proc = _run("train.py", "--resume", str(run_folder), *flag)
@@ -233,6 +233,30 @@ def test_a_flag_that_repeats_the_recorded_setting_is_accepted(run_folder: Path, 
     parser = train._parser()
     args = parser.parse_args(["--resume", str(run_folder), "--sea", "calm", "--seed", "0", "--out", str(run_folder)])
     assert train._settings(args, parser) == (json.loads((run_folder / "config.json").read_text()), str(run_folder))
+
+
+def test_a_residuals_reach_is_recorded_and_a_run_without_a_base_has_none(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A new run's settings carry --residual-scale (0.25 by default) only with a base; on resume, a run from before
+    the flag (a residual with no recorded reach) is read as the reach it trained with."""
+    monkeypatch.syspath_prepend(str(ROOT))
+    import train
+
+    parser = train._parser()
+
+    def settings(*flags: str) -> dict:
+        return train._settings(parser.parse_args(["--agent", "stabiliser", "--out", str(tmp_path / "new"), *flags]),
+                               parser)[0]
+
+    assert settings("--base", "pid_ff", "--residual-scale", "0.1")["residual_scale"] == 0.1
+    assert settings("--base", "pid_ff")["residual_scale"] == 0.25
+    assert "residual_scale" not in settings() and "residual_scale" not in settings("--base", "none")
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "checkpoint.npz").write_bytes(b"")
+    (old / "config.json").write_text(json.dumps({"agent": "stabiliser", "base": "pid_ff", "devices": 1}))
+    recorded = train._settings(parser.parse_args(["--resume", str(old), "--residual-scale", "0.25"]), parser)[0]
+    assert recorded["residual_scale"] == 0.25
 
 
 def _copy_run(run_folder: Path, to: Path) -> Path:

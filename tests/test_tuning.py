@@ -148,3 +148,18 @@ def test_cpu_check_keeps_the_full_grids_disqualifications(tuner, capsys) -> None
     assert disqualified.tolist() == [False, True, False] and worst.tolist() == [0.2, 0.33, 0.1]
     assert "differs by at most 0.0000 deg" in capsys.readouterr().out
     assert tuner._compare_with_full(None, points, result)[0].tolist() == [False] * 3
+
+
+def test_the_residual_grid_picks_the_least_tilt_and_says_whether_it_is_bracketed(load_script) -> None:
+    """bench/residual_scale.py on records of a known plan: each reach's paired mean against the base, the lowest
+    mean over the sea states chosen, inside the grid or on its edge."""
+    grid = load_script("bench/residual_scale.py", "residual_scale_grid")
+    winds = (2.0, 4.0, 6.0)  # calm, moderate, rough (nest_mjx.evaluation.paper.SEA_STATES)
+    base = [{"wind_speed": w, "wind_direction_deg": float(i), "mean_nest_tilt_deg": 0.2 + 0.01 * i}
+            for w in winds for i in range(4)]
+    shifted = lambda d: [t | {"mean_nest_tilt_deg": t["mean_nest_tilt_deg"] + d} for t in base]  # noqa: E731
+    rows = grid.grid_rows(base, {0.1: shifted(0.004), 0.25: shifted(-0.002), 0.5: shifted(0.001)})
+    assert [round(rows[s]["mean_deg"], 6) for s in (0.1, 0.25, 0.5)] == [0.004, -0.002, 0.001]
+    assert rows[0.25]["seas"]["rough"]["a_lower_pct"] == 100.0
+    assert grid.best_reach(rows) == (0.25, True)
+    assert grid.best_reach({s: rows[s] for s in (0.25, 0.5)}) == (0.25, False)

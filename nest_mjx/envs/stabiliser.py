@@ -25,7 +25,7 @@ little for smooth commands (a_t: the command sent to the platform).
 
 `base="pid_ff"` (or "pid") makes the action a residual: the command is the tuned baseline's,
 computed from the same sensor readings (its integral kept in `info["base_memory"]`), plus
-`RESIDUAL_SCALE` x the action, so a zero action is the baseline and learning starts from it
+`residual_scale` (default `RESIDUAL_SCALE`) x the action, so a zero action is the baseline and learning starts from it
 instead of from an untrained network's commands. The exported file holds the base in linear
 form (`stabilisers.linear_form`), so eval.py and numpy inference run the same composition. The logged metrics (`State.metrics`) count only the steps the evaluation
 scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the tilts are zeroed outside
@@ -59,8 +59,9 @@ from waves import make_spectrum, sample_sea_states
 from waves.sea_state import BANDS
 
 ONE_DEG = float(jnp.deg2rad(1.0))
-#: A residual policy's reach: its action in [-1, 1] times this is added to the base's command (a share of the
-#: full rate; chosen, not tuned: room to undo the base's largest errors while a zero action is the base itself).
+#: A residual policy's default reach: its action in [-1, 1] times this is added to the base's command (a share of
+#: the full rate; chosen, not tuned: room to undo the base's largest errors while a zero action is the base itself;
+#: `train.py --residual-scale` picks another, `bench/residual_scale.py` compares them).
 RESIDUAL_SCALE = 0.25
 DIRECTIONS_DEG: tuple[float, float] = (0.0, 360.0)  # training seas' direction band, deg (waves.sea_state convention)
 
@@ -69,14 +70,17 @@ class NestStabiliserEnv(Env):
     """One Nest USV in one sea state of the chosen band; the agent commands platform rates."""
 
     def __init__(self, sea: str = "rough", config: SimConfig = SimConfig(), simulator: Simulator | None = None,
-                 learn_after_s: float = WARMUP_S, base: str | None = None) -> None:
+                 learn_after_s: float = WARMUP_S, base: str | None = None, residual_scale: float = RESIDUAL_SCALE) -> None:
         if sea not in BANDS:
             raise ValueError(f"unknown sea {sea!r}; choose one of {sorted(BANDS)}")
         if not learn_after_s >= 0.0:
             raise ValueError(f"learn_after_s must be >= 0 s, got {learn_after_s!r}")
         if base is not None and base not in LINEAR_FORMS:
             raise ValueError(f"unknown base {base!r}; choose one of {list(LINEAR_FORMS)} or None")
+        if not 0.0 < residual_scale <= 1.0:
+            raise ValueError(f"residual_scale must be in (0, 1], got {residual_scale!r}")
         self.sea = sea
+        self.residual_scale = float(residual_scale)
         self.learn_after_s = float(learn_after_s)
         self.sim = simulator if simulator is not None else Simulator(config)
         self.base = base
@@ -112,7 +116,7 @@ class NestStabiliserEnv(Env):
 
     def step(self, state: State, action: jax.Array) -> State:
         """One 20 ms control step with the platform-rate action (on a base: the base's command plus
-        `RESIDUAL_SCALE` x the action)."""
+        `residual_scale` x the action)."""
         action, base_memory = self._command(state, jnp.clip(action, -1.0, 1.0))
         sim_state = self.sim.step_one(state.pipeline_state, Command(action, jnp.ones((), jnp.float32)))
         deck, nest = self.sim.tilts(sim_state)
@@ -150,13 +154,14 @@ class NestStabiliserEnv(Env):
         setpoint = state.pipeline_state.setpoint
         obs = StabiliserObs.from_vector(state.obs, jnp.stack([setpoint.roll, setpoint.pitch]))
         command, memory = fn(gains, obs, state.info["base_memory"])
-        return jnp.clip(command.platform_rate + RESIDUAL_SCALE * action, -1.0, 1.0), memory
+        return jnp.clip(command.platform_rate + self.residual_scale * action, -1.0, 1.0), memory
 
 
 def make_training_env(sea: str, episode_steps: int, config: SimConfig = SimConfig(), stagger: bool = True,
-                      learn_after_s: float = WARMUP_S, base: str | None = None) -> Env:
+                      learn_after_s: float = WARMUP_S, base: str | None = None,
+                      residual_scale: float = RESIDUAL_SCALE) -> Env:
     """Batched env for training: time limit (truncation), vmap, fresh-sea auto-reset, staggered first episodes."""
-    single = NestStabiliserEnv(sea, config, learn_after_s=learn_after_s, base=base)
+    single = NestStabiliserEnv(sea, config, learn_after_s=learn_after_s, base=base, residual_scale=residual_scale)
     env = FreshSeaAutoReset(VmapWrapper(EpisodeWrapper(single, episode_steps, 1)))
     return StaggeredEpisodes(env, episode_steps) if stagger else env
 
