@@ -251,8 +251,11 @@ MISSION_RECORDS = ROOT / "bench" / "results" / "cpu-mission-paper"
 #: (deck, lander) -> the row's label in BENCHMARKS.md's mission tables (record `{deck}_{lander}.json`).
 MISSION_ROWS = {("sac", "classical"): "classical (thermal marker + LiDAR)",
                 ("sac", "scripted"): "scripted (ground truth, the reference)",
+                ("sac", "learned"): 'sac deck, learned (shipped, "Training the lander")',
                 **{(deck, lander): f"{deck} deck, {lander}" for deck in ("locked", "pid", "feedforward", "pid_ff")
-                   for lander in ("classical", "scripted")}}
+                   for lander in ("classical", "scripted", "learned")}}
+#: the record of a row that lies elsewhere (the shipped lander's own evaluation)
+MISSION_ROW_RECORDS = {("sac", "learned"): ROOT / "bench" / "results" / "h200-lander-offset-11min" / "paper_learned.json"}
 README_LANDED = {"classical": r"the classical lander lands {} of the 5", "scripted": r"the scripted reference {},"}
 
 
@@ -261,15 +264,27 @@ def test_the_mission_table_is_its_record(deck: str, lander: str) -> None:
     """BENCHMARKS.md's whole-mission row of a reference lander on a deck (landed, center distance, time and Nest
     tilt, calm / moderate / rough) and, on the SAC deck, README's landed counts are the summary of the `eval.py --json`
     record beside them."""
-    seas = json.loads((MISSION_RECORDS / f"{deck}_{lander}.json").read_text())["summary"]["sea_states"]
+    record = json.loads(MISSION_ROW_RECORDS.get((deck, lander), MISSION_RECORDS / f"{deck}_{lander}.json").read_text())
+    assert (record["run"]["controller"], record["run"]["lander"]) == (deck, lander)
+    seas = record["summary"]["sea_states"]
     triple = r" / ".join([NUMBER] * 3)
     pattern = (rf"\| {re.escape(MISSION_ROWS[deck, lander])} \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| "
                rf"{triple} \|")
     landed = [seas[s]["success"]["landed"] for s in PRESETS]
     values = [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
     _check("BENCHMARKS.md", pattern, landed + values)
-    if deck == "sac":
+    if deck == "sac" and lander in README_LANDED:
         _check("README.md", README_LANDED[lander].format(triple), landed)
+
+
+def test_the_learned_landers_count_on_every_deck_is_its_records() -> None:
+    """The sentence under the every-deck table: the learned lander's landings of 15 per deck."""
+    counts = [sum(json.loads(MISSION_ROW_RECORDS.get((deck, "learned"), MISSION_RECORDS / f"{deck}_learned.json")
+                             .read_text())["summary"]["sea_states"][s]["success"]["landed"] for s in PRESETS)
+              for deck in ("locked", "pid", "feedforward", "pid_ff", "sac")]
+    pattern = (rf"lands {NUMBER}-{NUMBER} of 15 on every deck \(locked {NUMBER}, pid {NUMBER}, feedforward {NUMBER}, "
+               rf"pid_ff {NUMBER}, SAC {NUMBER}\), more than the classical")
+    _check("BENCHMARKS.md", pattern, [min(counts), max(counts), *counts])
 
 
 def test_the_extreme_seas_table_is_its_record(load_script) -> None:
