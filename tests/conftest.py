@@ -24,20 +24,6 @@ import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: The files that take minutes on CI's 2 cores, longest first (session 17's profile on 2 workers: the lander's
-#: learning test alone ~460 s, then ~300, ~300, ~160, ~150, ~130, ~100 s ...). With `--dist loadfile
-#: --no-loadscope-reorder` (pyproject.toml) xdist hands the files out in collection order; these start first, so that
-#: no worker is left running one of them alone at the end (xdist's own order, most tests first, started them last).
-LONGEST_FIRST = ("test_lander.py", "test_simulator.py", "test_train_cli.py", "test_stabilisers.py", "test_landing_env.py",
-                 "test_notebooks.py", "test_sharding.py", "test_stabiliser_env.py", "test_eval_mission.py",
-                 "test_sensor_faults.py", "test_uav.py")
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The LONGEST_FIRST files first, in that order, then the rest as collected; each file's tests keep their order."""
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
-
 
 @pytest.fixture(scope="session")
 def load_script() -> Callable[[str, str], types.ModuleType]:
