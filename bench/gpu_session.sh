@@ -28,6 +28,12 @@ step() {  # step SECONDS NAME CMD... : run one stage under a time limit, logged
 }
 pack() { tar czf "$root/results.tgz" -C "$out" . && cp "$log" "$root/session.log"; }  # after every stage: a call cut short keeps what it did
 weights() { [ "$1" = sac ] && echo "--weights $policy"; }
+train_stabiliser() {  # train_stabiliser NAME FOLDER FLAGS... : the stabiliser on mixed seas for TRAIN_MINUTES, checkpoint dropped
+    local name=$1 folder=$2; shift 2
+    step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" "$name" python3 train.py --agent stabiliser --sea mixed \
+        --max-minutes "$minutes" --out "$folder" "$@"
+    rm -f "$folder/checkpoint.npz" "$folder/log.txt"
+}
 nvidia-smi -L | tee -a "$log"
 git log -1 --format='commit %H' 2>/dev/null | tee -a "$log"
 python3 -c "import jax; print(jax.__version__, jax.devices())" 2>&1 | tee -a "$log"
@@ -42,8 +48,7 @@ for stage in $stages; do
             cp nest_mjx/control/tuned_gains.json "$out/" 2>/dev/null
             cp -r bench/results/tune-baselines "$out/" 2>/dev/null ;;
         train)
-            step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" train python3 train.py --agent stabiliser --sea mixed --max-minutes "$minutes" --out "$out/mixed" $train_flags
-            rm -f "$out/mixed/checkpoint.npz" "$out/mixed/log.txt"
+            train_stabiliser train "$out/mixed" $train_flags
             policy="$out/mixed/policy.npz" ;;
         lander)
             step "$(awk "BEGIN {print int(60 * $minutes + 150)}")" lander python3 train.py --agent lander --stabiliser "$policy" --sea rough --max-minutes "$minutes" --out "$out/lander"
@@ -51,9 +56,7 @@ for stage in $stages; do
         residualgrid)  # issue 11: SAC as a residual on pid_ff at each reach of RESIDUAL_SCALES (default "0.1 0.5"), trained
             # TRAIN_MINUTES each, then 1000 trials each; bench/residual_scale.py pairs them with pid_ff's record
             for s in ${RESIDUAL_SCALES:-0.1 0.5}; do
-                step "$(awk "BEGIN {print int(60 * $minutes + 75)}")" "train_residual_$s" python3 train.py --agent stabiliser \
-                    --sea mixed --base pid_ff --residual-scale "$s" --max-minutes "$minutes" --quiet --out "$out/residual_$s"
-                rm -f "$out/residual_$s/checkpoint.npz" "$out/residual_$s/log.txt"
+                train_stabiliser "train_residual_$s" "$out/residual_$s" --base pid_ff --residual-scale "$s"
                 step 110 "trials1000_residual_$s" python3 eval.py --controller sac --weights "$out/residual_$s/policy.npz" \
                     --trials 1000 --mission off --json "$out/trials1000_residual_$s.json"
             done ;;

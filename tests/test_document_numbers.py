@@ -11,6 +11,7 @@ Each quoted number is parsed out of the text and compared at the precision it is
 
 from __future__ import annotations
 
+import functools
 import gzip
 import json
 import re
@@ -256,6 +257,11 @@ MISSION_ROWS = {("sac", "classical"): "classical (thermal marker + LiDAR)",
                    for lander in ("classical", "scripted", "learned")}}
 #: the record of a row that lies elsewhere (the shipped lander's own evaluation)
 MISSION_ROW_RECORDS = {("sac", "learned"): ROOT / "bench" / "results" / "h200-lander-offset-11min" / "paper_learned.json"}
+
+
+def _mission_record(deck: str, lander: str) -> dict:
+    """The paper-trial `eval.py --json` record of a lander on a deck (the mission tables' rows)."""
+    return json.loads(MISSION_ROW_RECORDS.get((deck, lander), MISSION_RECORDS / f"{deck}_{lander}.json").read_text())
 README_LANDED = {"classical": r"the classical lander lands {} of the 5", "scripted": r"the scripted reference {},"}
 
 
@@ -264,7 +270,7 @@ def test_the_mission_table_is_its_record(deck: str, lander: str) -> None:
     """BENCHMARKS.md's whole-mission row of a reference lander on a deck (landed, center distance, time and Nest
     tilt, calm / moderate / rough) and, on the SAC deck, README's landed counts are the summary of the `eval.py --json`
     record beside them."""
-    record = json.loads(MISSION_ROW_RECORDS.get((deck, lander), MISSION_RECORDS / f"{deck}_{lander}.json").read_text())
+    record = _mission_record(deck, lander)
     assert (record["run"]["controller"], record["run"]["lander"]) == (deck, lander)
     seas = record["summary"]["sea_states"]
     triple = r" / ".join([NUMBER] * 3)
@@ -279,8 +285,7 @@ def test_the_mission_table_is_its_record(deck: str, lander: str) -> None:
 
 def test_the_learned_landers_count_on_every_deck_is_its_records() -> None:
     """The sentence under the every-deck table: the learned lander's landings of 15 per deck."""
-    counts = [sum(json.loads(MISSION_ROW_RECORDS.get((deck, "learned"), MISSION_RECORDS / f"{deck}_learned.json")
-                             .read_text())["summary"]["sea_states"][s]["success"]["landed"] for s in PRESETS)
+    counts = [sum(_mission_record(deck, "learned")["summary"]["sea_states"][s]["success"]["landed"] for s in PRESETS)
               for deck in ("locked", "pid", "feedforward", "pid_ff", "sac")]
     pattern = (rf"lands {NUMBER}-{NUMBER} of 15 on every deck \(locked {NUMBER}, pid {NUMBER}, feedforward {NUMBER}, "
                rf"pid_ff {NUMBER}, SAC {NUMBER}\), more than the classical")
@@ -322,6 +327,7 @@ STABILISER_ROWS = {
 }
 
 
+@functools.cache
 def _eval_record(relative: str) -> dict:
     """An `eval.py --json` record under bench/results/ (gzipped where it ends in .gz)."""
     data = (ROOT / "bench" / "results" / relative).read_bytes()
@@ -502,8 +508,8 @@ def test_the_1000_trial_paired_landings_are_what_the_script_prints(load_script) 
     assert printed[0:2] + printed[3:5] + printed[6:8] == counts, (printed, counts)
     assert printed[2:9:3] == pytest.approx([learned[s]["p_value"] for s in PRESETS], rel=0.05)
     assert printed[9:] == [scripted[s][k] for s in PRESETS for k in ("a_only", "b_only")]
-    rough = _eval_record(f"{MISSION1000}/mission1000_scripted.json.gz")["summary"]["sea_states"]["rough"]["outcomes"]
-    calm = _eval_record(f"{MISSION1000}/mission1000_scripted.json.gz")["summary"]["sea_states"]["calm"]["success"]
+    seas = _eval_record(f"{MISSION1000}/mission1000_scripted.json.gz")["summary"]["sea_states"]
+    rough, calm = seas["rough"]["outcomes"], seas["calm"]["success"]
     _check("BENCHMARKS.md", rf"The scripted reference lands \*\*{NUMBER} of {NUMBER} calm-sea trials\*\*",
            [calm["landed"], calm["trials"]])
     _check("BENCHMARKS.md", rf"\(rough: {NUMBER} hull strikes, {NUMBER} touchdowns outside the limits\)",
