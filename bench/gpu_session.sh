@@ -54,9 +54,10 @@ for stage in $stages; do
             step "$(awk "BEGIN {print int(60 * $minutes + 150)}")" lander python3 train.py --agent lander --stabiliser "$policy" --sea rough --max-minutes "$minutes" --out "$out/lander"
             rm -f "$out/lander/checkpoint.npz" ;;
         residualgrid)  # issue 11: SAC as a residual on pid_ff at each reach of RESIDUAL_SCALES (default "0.1 0.5"), trained
-            # TRAIN_MINUTES each, then 1000 trials each; bench/residual_scale.py pairs them with pid_ff's record
+            # TRAIN_MINUTES each (TRAIN_FLAGS="--steps N" matches another run's transitions), then 1000 trials each;
+            # bench/residual_scale.py pairs them with pid_ff's record
             for s in ${RESIDUAL_SCALES:-0.1 0.5}; do
-                train_stabiliser "train_residual_$s" "$out/residual_$s" --base pid_ff --residual-scale "$s"
+                train_stabiliser "train_residual_$s" "$out/residual_$s" --base pid_ff --residual-scale "$s" $train_flags
                 step 110 "trials1000_residual_$s" python3 eval.py --controller sac --weights "$out/residual_$s/policy.npz" \
                     --trials 1000 --mission off --json "$out/trials1000_residual_$s.json"
             done ;;

@@ -143,21 +143,38 @@ def main() -> None:
     print(
         f"{'batch':>7} {'compile s':>10} {'step ms':>9} {'decisions/s':>12} {'physics':>8} {'rendering':>10} {'rest':>6}"
     )
-    rows = []
+    record = {
+        "device": device.device_kind,
+        "platform": device.platform,
+        "jax": jax.__version__,
+        "commit": commit,
+        "dirty": dirty,
+        "stabiliser": args.stabiliser,
+        "suite": args.suite,
+        "sea": args.sea,
+        "decisions": args.decisions,
+        "actions": "uniform random ids per env and decision",
+        "rows": [],
+    }
+    rows = record["rows"]
     for batch in batches:
         try:
             row = bench(env, batch, args.decisions)
         except jax.errors.JaxRuntimeError as error:
             if not out_of_memory(error):
                 raise
-            rows.append({"batch": batch, "error": "out of memory"})
-            print(f"{batch:>7} out of memory")
-            continue
+            row = {"batch": batch, "error": "out of memory"}
         rows.append(row)
-        print(
-            f"{batch:>7} {row['compile_s']:>10.1f} {row['step_ms']:>9.2f} {row['decisions_per_s']:>12.0f} "
-            f"{100 * row['physics_share']:>7.0f}% {100 * row['render_share']:>9.0f}% {100 * row['rest_share']:>5.0f}%"
-        )
+        if "error" in row:
+            print(f"{batch:>7} out of memory")
+        else:
+            print(
+                f"{batch:>7} {row['compile_s']:>10.1f} {row['step_ms']:>9.2f} {row['decisions_per_s']:>12.0f} "
+                f"{100 * row['physics_share']:>7.0f}% {100 * row['render_share']:>9.0f}% {100 * row['rest_share']:>5.0f}%"
+            )
+        if args.json:  # after every batch: a run cut short keeps the batches it finished
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(record, indent=2) + "\n")
     target = next((r for r in rows if r["batch"] == TARGET_BATCH and "error" not in r), None)
     if target:
         met = target["decisions_per_s"] >= TARGET_RATE and target["render_share"] <= TARGET_RENDER_SHARE
@@ -166,23 +183,7 @@ def main() -> None:
             f"{'met' if met else 'not met'}"
         )
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        record = {
-            "device": device.device_kind,
-            "platform": device.platform,
-            "jax": jax.__version__,
-            "commit": commit,
-            "dirty": dirty,
-            "stabiliser": args.stabiliser,
-            "suite": args.suite,
-            "sea": args.sea,
-            "decisions": args.decisions,
-            "actions": "uniform random ids per env and decision",
-            "rows": rows,
-        }
-        args.json.write_text(json.dumps(record, indent=2) + "\n")
         print(f"wrote {args.json}")
-
 
 if __name__ == "__main__":
     main()
