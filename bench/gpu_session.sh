@@ -5,7 +5,7 @@
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
-#           decks degrade brax suite extreme
+#           decks degrade brax suite extreme notebooks
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -100,6 +100,10 @@ for stage in $stages; do
             # on the warm machine resumes them; a copy comes back in the archive
             step 590 suite python3 bench/run.py --out runs/suite --stages ${SUITE_STAGES:-waves sim env train}
             cp -r runs/suite "$out/" 2>/dev/null ;;
+        notebooks)  # issue 15: the notebooks at NOTEBOOK_SIZE (default full), executed copies in OUT/notebooks; needs
+            # bench/notebook-wheels.txt's wheels in .whl (fetch-wheels.sh, see bench/execute_notebooks.py)
+            step 590 notebooks env NEST_MJX_NOTEBOOK_SIZE="${NOTEBOOK_SIZE:-full}" XLA_PYTHON_CLIENT_PREALLOCATE=false \
+                python3 bench/execute_notebooks.py --out "$out/notebooks" notebooks/*.ipynb ;;
         extreme)  # issue 17: one simulated hour per condition and controller, all 48 trials in one scan
             step 560 extreme python3 bench/extreme_seas.py --seconds 3600 --weights "$policy" --json "$out/extreme_seas.json" ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;

@@ -4,6 +4,8 @@ size a sweep's one program runs 2 s of simulated time, so compiling it costs far
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import nbformat
@@ -11,7 +13,8 @@ import pytest
 from conftest import child_env
 from nbclient import NotebookClient
 
-NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+ROOT = Path(__file__).parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
 def _figures(nb: nbformat.NotebookNode) -> list[int]:
@@ -32,3 +35,19 @@ def test_notebook_executes(path: Path) -> None:
     assert not errors
     missing = [i for i, (want, got) in enumerate(zip(_figures(stored), _figures(nb))) if want and not got]
     assert not missing, f"code cells {missing} drew no figure"
+
+
+def test_the_executor_stores_outputs_and_writes_no_failed_notebook(tmp_path: Path) -> None:
+    """bench/execute_notebooks.py (how the stored outputs are made): a notebook that runs is written with its
+    outputs, one whose cell fails is not, its error is one line, and the exit status says so."""
+    good, bad = tmp_path / "good.ipynb", tmp_path / "bad.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("print(6 * 7)")]), good)
+    nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("1 / 0")]), bad)
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "bench/execute_notebooks.py", str(bad), str(good), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=child_env())
+    assert done.returncode == 1, done.stderr[-2000:]
+    assert f"{bad}: a cell failed: ZeroDivisionError: division by zero\n" in done.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["good.ipynb"]
+    (cell,) = nbformat.read(out / "good.ipynb", as_version=4).cells
+    assert [o["text"] for o in cell.outputs] == ["42\n"]
