@@ -185,5 +185,6 @@ def main() -> None:
     if args.json:
         print(f"wrote {args.json}")
 
+
 if __name__ == "__main__":
     main()

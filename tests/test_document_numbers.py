@@ -398,7 +398,7 @@ def test_the_cpu_mujoco_peer_table_is_its_record() -> None:
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
 
 
-@pytest.mark.parametrize("card, folder", [("H100", "h100-landing-bench"), ("H200", "h200-landing-bench")])
+@pytest.mark.parametrize("card, folder", [("H100", "h100-landing-bench-sweep"), ("H200", "h200-landing-bench")])
 def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
     """BENCHMARKS.md's `nest_landing` decisions/s row (thousands with commas) is `bench/landing_bench.py`'s record."""
     record = json.loads((ROOT / "bench/results" / folder / "landing_bench.json").read_text())
