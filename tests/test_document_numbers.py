@@ -30,6 +30,7 @@ import sea_facts  # noqa: E402
 
 from nest_mjx.control.stabilisers import tuned_gains_record  # noqa: E402
 from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
+from nest_mjx.uav.task import LandingTask  # noqa: E402
 
 CALIBRATION = ROOT / "bench" / "results" / "calibration" / "deck.json"
 HULL_RECORD = ROOT / "bench" / "results" / "hull-reference" / "cpu.json"
@@ -410,6 +411,18 @@ def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
         values = [row["compile_s"], row["step_ms"], row["decisions_per_s"],
                   *(100 * row[f"{part}_share"] for part in ("physics", "render", "rest"))]
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
+
+
+def test_the_landing_bench_physics_rate_is_its_record() -> None:
+    """The H100 16384-env physics rate quoted under the table: envs x decisions x physics steps a decision (the task's
+    physics rate over its decision rate) over the record's physics seconds."""
+    record = json.loads((ROOT / "bench/results/h100-landing-bench-sweep/landing_bench.json").read_text())
+    row = next(r for r in record["rows"] if r["batch"] == 16384)
+    per_decision = round(LandingTask().physics_hz / LandingTask().decision_hz)
+    steps = row["batch"] * record["decisions"] * per_decision
+    _check("BENCHMARKS.md", rf"the physics \({NUMBER} s for 16384 x {NUMBER} x {NUMBER} = {NUMBER} M physics steps, about "
+           rf"{NUMBER} M steps per second",
+           [row["physics_s"], record["decisions"], per_decision, steps / 1e6, steps / row["physics_s"] / 1e6])
 
 
 def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_script) -> None:

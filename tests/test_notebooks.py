@@ -11,7 +11,6 @@ from pathlib import Path
 import nbformat
 import pytest
 from conftest import child_env
-from nbclient import NotebookClient
 
 ROOT = Path(__file__).parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -24,12 +23,11 @@ def _figures(nb: nbformat.NotebookNode) -> list[int]:
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
-def test_notebook_executes(path: Path) -> None:
+def test_notebook_executes(path: Path, load_script) -> None:
     stored = nbformat.read(path, as_version=4)
     assert sum(_figures(stored)) > 0, "the stored notebook carries no figure: store its outputs"
-    nb = nbformat.read(path, as_version=4)
-    env = child_env(cheap=True, NEST_MJX_NOTEBOOK_SIZE="ci", JAX_PLATFORMS="cpu")
-    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute(env=env)
+    executor = load_script("bench/execute_notebooks.py", "execute_notebooks_for_tests")
+    nb = executor.executed(path, 600, child_env(cheap=True, NEST_MJX_NOTEBOOK_SIZE="ci", JAX_PLATFORMS="cpu"))
     errors = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors
