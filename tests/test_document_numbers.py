@@ -399,7 +399,8 @@ def test_the_cpu_mujoco_peer_table_is_its_record() -> None:
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
 
 
-@pytest.mark.parametrize("card, folder", [("H100", "h100-landing-bench-sweep"), ("H200", "h200-landing-bench")])
+@pytest.mark.parametrize("card, folder", [("H100", "h100-landing-bench-sweep"), ("H100", "h100-landing-bench-small"),
+                                          ("H200", "h200-landing-bench")])
 def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
     """BENCHMARKS.md's `nest_landing` decisions/s row (thousands with commas) is `bench/landing_bench.py`'s record."""
     record = json.loads((ROOT / "bench/results" / folder / "landing_bench.json").read_text())
@@ -414,8 +415,8 @@ def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
 
 
 def test_the_landing_bench_physics_rate_is_its_record() -> None:
-    """The H100 16384-env physics rate quoted under the table: envs x decisions x physics steps a decision (the task's
-    physics rate over its decision rate) over the record's physics seconds."""
+    """The H100 physics rates quoted under the table: at 16384 envs, envs x decisions x physics steps a decision (the
+    task's physics rate over its decision rate) over the record's physics seconds; at one env, the time per step."""
     record = json.loads((ROOT / "bench/results/h100-landing-bench-sweep/landing_bench.json").read_text())
     row = next(r for r in record["rows"] if r["batch"] == 16384)
     per_decision = round(LandingTask().physics_hz / LandingTask().decision_hz)
@@ -423,6 +424,11 @@ def test_the_landing_bench_physics_rate_is_its_record() -> None:
     _check("BENCHMARKS.md", rf"the physics \({NUMBER} s for 16384 x {NUMBER} x {NUMBER} = {NUMBER} M physics steps, about "
            rf"{NUMBER} M steps per second",
            [row["physics_s"], record["decisions"], per_decision, steps / 1e6, steps / row["physics_s"] / 1e6])
+    small = json.loads((ROOT / "bench/results/h100-landing-bench-small/landing_bench.json").read_text())
+    one = next(r for r in small["rows"] if r["batch"] == 1)
+    decision_ms = 1e3 * one["physics_s"] / small["decisions"]
+    _check("BENCHMARKS.md", rf"the physics alone {NUMBER} ms a decision for one env, about {NUMBER} ms for each of its "
+           rf"{NUMBER} sequential steps", [decision_ms, decision_ms / per_decision, per_decision])
 
 
 def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_script) -> None:
