@@ -349,3 +349,27 @@ def test_the_settle_check_records_which_of_its_conditions_failed(truths, feet, t
     """The monitor keeps the feet touching the pad and the tilt at the settle check (only there): what a
     crashed_touchdown with a soft touchdown failed."""
     np.testing.assert_allclose(_run(truths).settle, [feet, tilt_rad], atol=1e-5)
+
+
+def test_the_failure_printout_reads_the_pad_frame_from_recorded_poses(load_script):
+    """bench/landing_failure.py's rows from two recorded frames of the small scene: the UAV's offset and height
+    over the pad's top face, its feet's heights, its tilt, and the pad's heave velocity differenced between frames."""
+    rows_of = load_script("bench/landing_failure.py", "landing_failure_for_test_uav").decision_rows
+    model = _scene()
+    layout = UavLayout(model, QUAD)
+    heave = model.jnt_qposadr[model.joint("heave").id]
+    frames = np.tile(model.qpos0, (2, 1))
+    frames[:, layout.qpos : layout.qpos + 3] = [0.2, -0.1, PAD_Z + 0.8]
+    frames[:, layout.qpos + 3 : layout.qpos + 7] = np.asarray(quat_from_rpy(0.0, math.radians(10.0), 0.3))
+    frames[1, heave] = 0.05
+    rows = rows_of(model, layout, frames, 0.1)
+    top = PAD_Z + PAD_THICKNESS / 2 + np.array([0.0, 0.05])
+    np.testing.assert_allclose(rows["offset"], [[0.2, -0.1]] * 2, atol=1e-9)
+    np.testing.assert_allclose(rows["height"], PAD_Z + 0.8 - top, atol=1e-9)
+    data = mujoco.MjData(model)
+    data.qpos[:] = frames[0]
+    mujoco.mj_kinematics(model, data)
+    np.testing.assert_allclose(rows["feet"][0], data.geom_xpos[layout.feet][:, 2] - top[0], atol=1e-9)
+    np.testing.assert_allclose(rows["tilt_deg"], 10.0, atol=1e-4)
+    np.testing.assert_allclose(rows["pad_tilt_deg"], 0.0, atol=1e-4)
+    np.testing.assert_allclose(rows["pad_vel"], [[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]], atol=1e-9)
