@@ -5,7 +5,7 @@
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
-#           decks degrade brax suite extreme notebooks
+#           decks degrade brax suite extreme notebooks warpsim
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -104,6 +104,11 @@ for stage in $stages; do
             # bench/notebook-wheels.txt's wheels in .whl (fetch-wheels.sh, see bench/execute_notebooks.py)
             step 590 notebooks env NEST_MJX_NOTEBOOK_SIZE="${NOTEBOOK_SIZE:-full}" XLA_PYTHON_CLIENT_PREALLOCATE=false \
                 python3 bench/execute_notebooks.py --out "$out/notebooks" notebooks/*.ipynb ;;
+        warpsim)  # issue 16: the simulator under MJX's Warp backend beside its JAX one (env WARP_BATCHES); warp-lang
+            # comes in pieces over earlier calls (bench/warp_wheel.sh: each call begins with its stash)
+            step 60 warp_install bash bench/warp_wheel.sh install
+            step 560 sim_bench_warp python3 bench/sim_bench.py --batches ${WARP_BATCHES:-4096 16384} --steps 25 \
+                --backends jax warp --json "$out/sim_bench_warp.json" ;;
         extreme)  # issue 17: one simulated hour per condition and controller, all 48 trials in one scan
             step 560 extreme python3 bench/extreme_seas.py --seconds 3600 --weights "$policy" --json "$out/extreme_seas.json" ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;
