@@ -172,6 +172,7 @@ def test_guidance_aligns_then_descends_and_waits_for_a_climbing_pad():
     zero2, high, low = jnp.zeros(2), jnp.asarray(4.0), jnp.asarray(0.5)
     assert int(guidance(jnp.array([2.0, 0.3]), zero2, high, 0.0)) == ACTION_IDS["forward"]
     assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0)) == ACTION_IDS["right_slow"]
+    assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0, fast_beyond=0.25)) == ACTION_IDS["right"]  # coarse sooner
     assert int(guidance(jnp.array([0.3, 0.0]), jnp.array([1.0, 0.0]), low, 0.0)) == ACTION_IDS["back_slow"]  # overshoot ahead
     assert int(guidance(zero2, zero2, high, 0.0)) == ACTION_IDS["descend"]
     assert int(guidance(zero2, zero2, low, 0.0)) == ACTION_IDS["descend_slow"]

@@ -76,15 +76,17 @@ COMMIT_RADIUS = 0.3  # m from the pad centre within which a commit holds (feet ~
 PRESS_HEIGHT = 0.06  # m of feet above the pad: below it, committed, the fast descent presses the feet down
 
 
-def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slow: str) -> jax.Array:
-    big = jnp.abs(offset) > FAST_BEYOND
+def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slow: str, fast_beyond: float) -> jax.Array:
+    big = jnp.abs(offset) > fast_beyond
     return jnp.where(offset > 0, jnp.where(big, ACTION_IDS[fast], ACTION_IDS[slow]),
                      jnp.where(big, ACTION_IDS[back_fast], ACTION_IDS[back_slow]))
 
 
-def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb: jax.Array) -> jax.Array:
+def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb: jax.Array,
+             fast_beyond: float = FAST_BEYOND) -> jax.Array:
     """The action id () for a pad at horizontal `offset` (2,) from the UAV, closing at -`rel_vel` (2,) (heading frame),
-    the feet `height` () above it, the pad climbing at `pad_climb` () m/s.
+    the feet `height` () above it, the pad climbing at `pad_climb` () m/s; coarse moves beyond `fast_beyond` m of
+    predicted offset along the axis (`bench/guidance_grid.py` scores other values).
 
     Move over the pad (the axis with the larger predicted offset first, coarse far away,
     fine near), descend once within a cone of tolerance (0.15 m + 10 % of the height), fast
@@ -103,8 +105,8 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     along_x = jnp.abs(predicted[0]) >= jnp.abs(predicted[1])
     move = jnp.where(
         along_x,
-        _axis_move(predicted[0], "forward", "forward_slow", "back", "back_slow"),
-        _axis_move(predicted[1], "left", "left_slow", "right", "right_slow"),
+        _axis_move(predicted[0], "forward", "forward_slow", "back", "back_slow", fast_beyond),
+        _axis_move(predicted[1], "left", "left_slow", "right", "right_slow", fast_beyond),
     )
     slow_ok = -ACTIONS[ACTION_IDS["descend_slow"]][1][2] + jnp.maximum(pad_climb, 0.0) < TOUCHDOWN_LIMIT
     down = jnp.where(height > FLARE_HEIGHT, ACTION_IDS["descend"],
@@ -114,10 +116,10 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     return jnp.where(committed, press, jnp.where(aligned, down, move)).astype(jnp.int32)
 
 
-def scripted_lander(truth: Mapping[str, jax.Array]) -> jax.Array:
+def scripted_lander(truth: Mapping[str, jax.Array], fast_beyond: float = FAST_BEYOND) -> jax.Array:
     """One env's action id () from the env's truth (`pad_offset`, `rel_vel` in the heading frame, `pad_vel` world)."""
     offset = truth["pad_offset"]
-    return guidance(offset[:2], truth["rel_vel"][:2], -offset[2] - STAND_HEIGHT, truth["pad_vel"][2])
+    return guidance(offset[:2], truth["rel_vel"][:2], -offset[2] - STAND_HEIGHT, truth["pad_vel"][2], fast_beyond)
 
 
 # --- the classical sensor-based lander -------------------------------------------------------

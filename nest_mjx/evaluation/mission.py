@@ -53,7 +53,7 @@ import jax.numpy as jnp
 import numpy as np
 from brax.envs.base import State
 
-from nest_mjx.control.landers import scripted_lander, sensor_lander, sensor_lander_init
+from nest_mjx.control.landers import FAST_BEYOND, scripted_lander, sensor_lander, sensor_lander_init
 from nest_mjx.control.stabilisers import Stabiliser, observe
 from nest_mjx.envs.landing import PARKED, NestLandingEnv
 from nest_mjx.sensors.settling import WARMUP_S
@@ -92,15 +92,17 @@ class Lander(Protocol):
 
 @dataclasses.dataclass(frozen=True)
 class ScriptedLander:
-    """`control.landers.scripted_lander` on the env's ground truth: the upper reference, not a deployable lander."""
+    """`control.landers.scripted_lander` on the env's ground truth: the upper reference, not a deployable lander
+    (`fast_beyond`: its guidance's switch to coarse moves, m)."""
 
     privileged = True
+    fast_beyond: float = FAST_BEYOND
 
     def init(self, n: int) -> tuple:
         return ()
 
     def act(self, obs: Mapping[str, Any], memory: tuple) -> tuple[jax.Array, tuple]:
-        return jax.vmap(scripted_lander)(obs["truth"]), memory
+        return jax.vmap(lambda truth: scripted_lander(truth, self.fast_beyond))(obs["truth"]), memory
 
 
 @dataclasses.dataclass(frozen=True)
