@@ -5,7 +5,7 @@
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
-#           decks degrade brax suite extreme notebooks warpsim
+#           decks degrade brax suite extreme notebooks warpsim guidancegrid
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -104,6 +104,11 @@ for stage in $stages; do
             # bench/notebook-wheels.txt's wheels in .whl (fetch-wheels.sh, see bench/execute_notebooks.py)
             step 590 notebooks env NEST_MJX_NOTEBOOK_SIZE="${NOTEBOOK_SIZE:-full}" XLA_PYTHON_CLIENT_PREALLOCATE=false \
                 python3 bench/execute_notebooks.py --out "$out/notebooks" notebooks/*.ipynb ;;
+        guidancegrid)  # issue 14: the scripted lander's FAST_BEYOND over GUIDANCE_VALUES on MISSION_TRIALS rough trials
+            # (default 1000), SAC deck (bench/guidance_grid.py; writes its record after every value)
+            step 590 guidance_grid env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/guidance_grid.py \
+                --per-sea 1000 --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" \
+                --values ${GUIDANCE_VALUES:-0.15 0.25 0.35} --json "$out/guidance_grid.json" ;;
         warpsim)  # issue 16: the simulator under MJX's Warp backend beside its JAX one (env WARP_BATCHES); warp-lang
             # comes in pieces over earlier calls (bench/warp_wheel.sh: each call begins with its stash)
             step 60 warp_install bash bench/warp_wheel.sh install

@@ -85,12 +85,20 @@ def main(argv: list[str] | None = None) -> int:
     plan = report.random_plan(args.per_sea, args.seed)
     names = list(SEA_STATES)
     pick = np.concatenate([names.index(s) * args.per_sea + np.arange(args.first) for s in args.seas])
+    device = f"{jax.devices()[0].device_kind} ({jax.devices()[0].platform}, {platform.machine()}, {os.cpu_count()} cores)"
+    record = {"command": " ".join(["python", *sys.argv]), "commit": commit, "dirty": dirty, "device": device,
+              "controller": args.controller, "per_sea": args.per_sea, "first": args.first, "seas": args.seas,
+              "seed": args.seed, "task": env.task.record(), "shipped": FAST_BEYOND, "cells": {}}
     cells = {}
-    for value in values:
+    for value in [FAST_BEYOND] + [v for v in values if v != FAST_BEYOND]:  # the shipped value first: the pairing's base
         cells[value] = fly(env, value, plan, pick)
         print(f"fast_beyond {value:g}: {cells[value]['outcome'].count('landed')}/{len(pick)} landed", flush=True)
+        record["cells"][f"{value:g}"] = cells[value]
+        if args.json:  # after every value: a run cut short keeps what finished
+            with open(args.json, "w", encoding="utf-8") as f:
+                json.dump(record, f, indent=1)
+    cells = dict(sorted(cells.items()))
     rows, best = summary(cells, args.seas, args.first, FAST_BEYOND)
-    device = f"{jax.devices()[0].device_kind} ({jax.devices()[0].platform}, {platform.machine()}, {os.cpu_count()} cores)"
     print(f"\nscripted lander, {args.controller} deck, task v{env.task.version}, trials of eval.py --trials {args.per_sea} "
           f"--seed {args.seed} (the first {args.first} of each sea state); {device}; "
           f"commit {commit}{' (dirty)' if dirty else ''}\n")
@@ -101,12 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nbest: fast_beyond = {best:g} ({'on an edge of the grid: widen it' if edge else 'inside the grid'}); "
           f"shipped {FAST_BEYOND:g}")
     if args.json:
-        record = {"command": " ".join(["python", *sys.argv]), "commit": commit, "dirty": dirty, "device": device,
-                  "controller": args.controller, "per_sea": args.per_sea, "first": args.first, "seas": args.seas,
-                  "seed": args.seed, "task": env.task.record(), "shipped": FAST_BEYOND, "best": best,
-                  "cells": {f"{v:g}": c for v, c in cells.items()}}
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(record, f, indent=1)
+            json.dump(record | {"best": best}, f, indent=1)
     return 0
 
 

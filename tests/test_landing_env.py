@@ -251,3 +251,22 @@ def test_the_sensor_lander_dead_reckons_below_the_full_view():
     action, _ = sensor_lander({**obs, "lidar": jnp.asarray(high)}, memory, 0.1, render)
     # fresh: guidance on the reckoned offset, which the relative velocity (0.5 m/s along the nose) carries past the pad
     assert int(action) == ACTION_IDS["back_slow"]
+
+
+def test_the_guidance_grid_counts_pairs_and_picks_the_most_landings(load_script):
+    """bench/guidance_grid.py's table from known outcomes: landed per sea state, the other outcomes, the landed
+    trials' means, the paired count against the shipped value, and the value that lands the most."""
+    summary = load_script("bench/guidance_grid.py", "guidance_grid_for_test").summary
+    nan = float("nan")
+    cells = {
+        0.25: {"outcome": ["landed", "landed", "crashed_hull", "landed"], "center_distance_m": [0.1, 0.2, nan, 0.3],
+               "time_s": [10.0, 20.0, nan, 30.0]},
+        0.5: {"outcome": ["landed", "crashed_touchdown", "crashed_hull", "landed"],
+              "center_distance_m": [0.1, 0.5, nan, 0.2], "time_s": [12.0, 14.0, nan, 16.0]},
+    }
+    rows, best = summary(cells, ["moderate", "rough"], 2, 0.5)
+    assert rows == ["| 0.25 | moderate | 2/2 | - | 0.150 | 15.0 | 1:0 |",
+                    "| 0.25 | rough | 1/2 | crashed_hull 1 | 0.300 | 30.0 | 0:0 |",
+                    "| 0.5 | moderate | 1/2 | crashed_touchdown 1 | 0.100 | 12.0 | 0:0 |",
+                    "| 0.5 | rough | 1/2 | crashed_hull 1 | 0.200 | 16.0 | 0:0 |"]
+    assert best == 0.25
