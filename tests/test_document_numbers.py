@@ -19,6 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -412,6 +413,22 @@ def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
         values = [row["compile_s"], row["step_ms"], row["decisions_per_s"],
                   *(100 * row[f"{part}_share"] for part in ("physics", "render", "rest"))]
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
+
+
+def test_the_guidance_grid_table_is_its_record() -> None:
+    """BENCHMARKS.md's CPU grid of the scripted lander's FAST_BEYOND: landed, the landed trials' mean centre distance
+    and mission time, and the paired count against the shipped value, per value, from bench/guidance_grid.py's record."""
+    record = json.loads((ROOT / "bench/results/cpu-guidance-grid/guidance_grid.json").read_text())
+    base = np.array(record["cells"][f"{record['shipped']:g}"]["outcome"]) == "landed"
+    assert record["best"] == 0.25 and record["seas"] == ["rough"]
+    for value, cell in record["cells"].items():
+        landed = np.array(cell["outcome"]) == "landed"
+        shipped = " \\(shipped\\)" if float(value) == record["shipped"] else ""
+        pattern = (rf"\| {re.escape(value)}{shipped} \| (\d+)/(\d+) \| {NUMBER} \| {NUMBER} \| (\d+):(\d+) \|")
+        printed = _quoted("BENCHMARKS.md", pattern)
+        values = [landed.sum(), landed.size, np.mean(np.array(cell["center_distance_m"])[landed]),
+                  np.mean(np.array(cell["time_s"])[landed]), np.sum(landed & ~base), np.sum(base & ~landed)]
+        assert all(_agrees(p, v) for p, v in zip(printed, values)), (value, printed, values)
 
 
 def test_the_landing_bench_physics_rate_is_its_record() -> None:
