@@ -429,6 +429,12 @@ def test_the_guidance_grid_table_is_its_record() -> None:
         values = [landed.sum(), landed.size, np.mean(np.array(cell["center_distance_m"])[landed]),
                   np.mean(np.array(cell["time_s"])[landed]), np.sum(landed & ~base), np.sum(base & ~landed)]
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (value, printed, values)
+    sac = json.loads((ROOT / "bench/results/cpu-guidance-grid-sac/guidance_grid.json").read_text())
+    landed = {v: np.array(c["outcome"]) == "landed" for v, c in sac["cells"].items()}
+    assert sac["controller"] == "sac" and sac["first"] == 32
+    _check("BENCHMARKS.md", r"on the SAC deck, the same 32 trials, 0.25 lands (\d+) against 0.5's (\d+) \(paired (\d+) to (\d+);",
+           [landed["0.25"].sum(), landed["0.5"].sum(), np.sum(landed["0.25"] & ~landed["0.5"]),
+            np.sum(landed["0.5"] & ~landed["0.25"])])
 
 
 def test_the_landing_bench_physics_rate_is_its_record() -> None:
