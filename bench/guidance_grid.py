@@ -27,7 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from eval import git_commit, policy_stabiliser  # noqa: E402
+from eval import CONTROLLERS, git_commit, policy_stabiliser  # noqa: E402
 from nest_mjx.control.landers import FAST_BEYOND  # noqa: E402
 from nest_mjx.evaluation import mission, report  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
@@ -44,10 +44,10 @@ def fly(env, value: float, plan: report.TrialPlan, pick: np.ndarray) -> dict[str
 def summary(cells: dict[float, dict[str, list]], seas: list[str], first: int, shipped: float) -> tuple[list[str], float]:
     """The table's rows (one per value and sea state) and the best value."""
     rows, score = [], {}
+    base = np.array(cells[shipped]["outcome"], dtype=object) == "landed"
     for value, cell in cells.items():
         outcomes = np.array(cell["outcome"], dtype=object)
         landed = outcomes == "landed"
-        base = np.array(cells[shipped]["outcome"], dtype=object) == "landed"
         time = np.asarray(cell["time_s"], float)
         for k, sea in enumerate(seas):
             block = slice(k * first, (k + 1) * first)
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--per-sea", type=int, default=1000, help="N of eval.py --trials N, whose seas are flown")
     parser.add_argument("--first", type=int, default=32, help="trials flown of each sea state (the first of its block)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--controller", default="pid_ff", choices=["locked", "pid", "feedforward", "pid_ff", "sac"])
+    parser.add_argument("--controller", default="pid_ff", choices=CONTROLLERS)
     parser.add_argument("--weights", default="weights/stabiliser.npz", help="--controller sac's policy")
     parser.add_argument("--json", help="write the trials, the command and the commit here")
     args = parser.parse_args(argv)

@@ -24,6 +24,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from eval import CONTROLLERS, REFERENCE_LANDERS  # noqa: E402
 from nest_mjx.control.landers import ACTIONS  # noqa: E402
 from nest_mjx.uav.layout import UavLayout  # noqa: E402
 
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trial", type=int, required=True, help="1-based, as eval.py --trials N numbers them")
     parser.add_argument("--per-sea", type=int, default=1000, help="N of eval.py --trials N (default 1000)")
     parser.add_argument("--seed", type=int, default=0, help="eval.py's --seed (default 0)")
-    parser.add_argument("--controller", default="pid_ff", choices=["locked", "pid", "feedforward", "pid_ff", "sac"])
+    parser.add_argument("--controller", default="pid_ff", choices=CONTROLLERS)
     parser.add_argument("--weights", default="weights/stabiliser.npz", help="--controller sac's policy")
     parser.add_argument("--lander", default="scripted", help="scripted, classical or a learned lander's .npz")
     parser.add_argument("--seconds", type=float, default=3.0, help="printed before first contact (default 3)")
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
 
         stabiliser = policy_stabiliser(Policy.load(args.weights))
     env = mission.mission_env(stabiliser)
-    if args.lander in ("scripted", "classical"):
+    if args.lander in REFERENCE_LANDERS:
         lander = mission.reference_lander(args.lander, env)
     else:
         from agents.inference import load_lander
