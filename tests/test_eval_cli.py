@@ -651,7 +651,7 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     import jax
     import jax.numpy as jnp
 
-    from nest_mjx.control.landers import scripted_lander
+    from nest_mjx.control.landers import ACTION_IDS, FAST_BEYOND, scripted_lander
     from nest_mjx.evaluation import mission
     from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, draw_degradation
 
@@ -668,10 +668,16 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     truth = {"pad_offset": jnp.array([[2.0, 0.0, -5.0], [0.0, 0.0, -0.1]]), "rel_vel": jnp.zeros((n, 3)),
              "pad_vel": jnp.zeros((n, 3))}
     scripted = mission.ScriptedLander()
-    assert scripted.privileged and scripted.init(n) == ()
+    assert scripted.privileged
     ids, memory = scripted.act({"truth": truth}, scripted.init(n))
     np.testing.assert_array_equal(ids, jax.vmap(scripted_lander)(truth))
-    assert memory == ()
+    np.testing.assert_array_equal(memory, np.full(n, FAST_BEYOND, np.float32))
+    # the switch rides in the memory: one hash (one compiled flight) for every value, and each value acts as its own
+    sooner = mission.ScriptedLander(fast_beyond=0.25)
+    assert sooner == scripted and hash(sooner) == hash(scripted)
+    far = {"pad_offset": jnp.array([[0.4, 0.0, -1.0]]), "rel_vel": jnp.zeros((1, 3)), "pad_vel": jnp.zeros((1, 3))}
+    coarse, fine = (lander.act({"truth": far}, lander.init(1))[0] for lander in (sooner, scripted))
+    assert coarse == ACTION_IDS["forward"] and fine == ACTION_IDS["forward_slow"]  # 0.4 m: beyond 0.25, within 0.5
     render = RenderConfig()
     classical = mission.ClassicalLander(0.1, render)
     assert not getattr(classical, "privileged", False) and hash(classical) == hash(mission.ClassicalLander(0.1, render))

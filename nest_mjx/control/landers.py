@@ -76,14 +76,15 @@ COMMIT_RADIUS = 0.3  # m from the pad centre within which a commit holds (feet ~
 PRESS_HEIGHT = 0.06  # m of feet above the pad: below it, committed, the fast descent presses the feet down
 
 
-def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slow: str, fast_beyond: float) -> jax.Array:
+def _axis_move(offset: jax.Array, fast: str, slow: str, back_fast: str, back_slow: str,
+               fast_beyond: float | jax.Array) -> jax.Array:
     big = jnp.abs(offset) > fast_beyond
     return jnp.where(offset > 0, jnp.where(big, ACTION_IDS[fast], ACTION_IDS[slow]),
                      jnp.where(big, ACTION_IDS[back_fast], ACTION_IDS[back_slow]))
 
 
 def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb: jax.Array,
-             fast_beyond: float = FAST_BEYOND) -> jax.Array:
+             fast_beyond: float | jax.Array = FAST_BEYOND) -> jax.Array:
     """The action id () for a pad at horizontal `offset` (2,) from the UAV, closing at -`rel_vel` (2,) (heading frame),
     the feet `height` () above it, the pad climbing at `pad_climb` () m/s; coarse moves beyond `fast_beyond` m of
     predicted offset along the axis (`bench/guidance_grid.py` scores other values).
@@ -116,7 +117,7 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     return jnp.where(committed, press, jnp.where(aligned, down, move)).astype(jnp.int32)
 
 
-def scripted_lander(truth: Mapping[str, jax.Array], fast_beyond: float = FAST_BEYOND) -> jax.Array:
+def scripted_lander(truth: Mapping[str, jax.Array], fast_beyond: float | jax.Array = FAST_BEYOND) -> jax.Array:
     """One env's action id () from the env's truth (`pad_offset`, `rel_vel` in the heading frame, `pad_vel` world)."""
     offset = truth["pad_offset"]
     return guidance(offset[:2], truth["rel_vel"][:2], -offset[2] - STAND_HEIGHT, truth["pad_vel"][2], fast_beyond)

@@ -93,16 +93,17 @@ class Lander(Protocol):
 @dataclasses.dataclass(frozen=True)
 class ScriptedLander:
     """`control.landers.scripted_lander` on the env's ground truth: the upper reference, not a deployable lander
-    (`fast_beyond`: its guidance's switch to coarse moves, m)."""
+    (`fast_beyond`: its guidance's switch to coarse moves, m). The switch rides in the memory, not the compiled
+    program (it is left out of the hash), so that a grid over it (`bench/guidance_grid.py`) compiles the flight once."""
 
     privileged = True
-    fast_beyond: float = FAST_BEYOND
+    fast_beyond: float = dataclasses.field(default=FAST_BEYOND, compare=False)
 
-    def init(self, n: int) -> tuple:
-        return ()
+    def init(self, n: int) -> jax.Array:
+        return jnp.full(n, self.fast_beyond, jnp.float32)
 
-    def act(self, obs: Mapping[str, Any], memory: tuple) -> tuple[jax.Array, tuple]:
-        return jax.vmap(lambda truth: scripted_lander(truth, self.fast_beyond))(obs["truth"]), memory
+    def act(self, obs: Mapping[str, Any], memory: jax.Array) -> tuple[jax.Array, jax.Array]:
+        return jax.vmap(scripted_lander)(obs["truth"], memory), memory
 
 
 @dataclasses.dataclass(frozen=True)
