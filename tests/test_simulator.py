@@ -18,6 +18,7 @@ from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
 from nest_mjx.sensors.suite import SensorSuite
 from nest_mjx.sim.nest_attitude import platform_rp_through_hull
 from nest_mjx.sim.simulator import DIVERGED_SPEED, SimConfig, SimState, Simulator, locked_command
+from nest_mjx.evaluation.trajectory import trial_frame
 from nest_mjx.evaluation.trials import sea_states
 from nest_mjx.vessel.mjcf import VesselConfig
 
@@ -267,12 +268,17 @@ def test_the_warp_backend_steps_as_the_jax_one() -> None:
     seas, 50 control steps (1 s, 200 physics steps), every qpos within float32 rounding (measured: 1e-7)."""
     sea = sea_states(np.full(2, 6.0), np.array([0.0, 60.0]), np.arange(2))
     command = jax.tree.map(lambda x: jnp.broadcast_to(x, (2,) + x.shape), locked_command())
-    starts, finals = [], []
+    starts, finals, frames = [], [], []
     for backend in ("jax", "warp"):
         sim = Simulator(SimConfig(backend=backend))
         state = jax.jit(sim.reset)(jax.random.PRNGKey(0), sea)
         run = jax.jit(lambda s: jax.lax.scan(lambda s, _: (sim.step(s, command), None), s, None, length=50)[0])
+        final = run(state)
         starts.append(np.asarray(state.data.qpos))
-        finals.append(np.asarray(run(state).data.qpos))
+        finals.append(np.asarray(final.data.qpos))
+        # a recorded trial's frame (eval.py --rerun, run_trials' trajectory) picks one env out of Warp's Data too
+        frames.append(trial_frame(sim, final, jnp.zeros((2, 3)), (jnp.zeros(2), jnp.zeros(2)), jnp.asarray(1)))
     assert np.abs(finals[0] - starts[0]).max() > 0.01  # the waves moved the vessel: the comparison is not of rest
     np.testing.assert_allclose(finals[1], finals[0], atol=1e-5)
+    np.testing.assert_allclose(frames[1].qpos, finals[0][1], atol=1e-5)
+    np.testing.assert_allclose(frames[1].leg_lengths, frames[0].leg_lengths, atol=1e-5)
