@@ -11,12 +11,13 @@
 #   there: bash bench/warp_wheel.sh join             # prints the joined archive's path once every piece has come and
 #          #   its SHA-256 matches; else says which pieces are missing, exit 1
 #   there: bash bench/warp_wheel.sh install          # join, then unpack it into /tmp/site (the call prefix's target)
-# env WARP_PIECE_BYTES (default 21000000: one piece fits beside the repository and .whl, two without .whl),
+# env WARP_PIECE_BYTES (default 50000000: two pieces, one a call beside the repository, after a first call that brings
+# .whl; run so on an H100 on 2026-12-25, bench/results/h100-warp-backend/),
 # WARP_PIECES (default .warp, ignored by git), WARP_STASH (default /tmp/warp), WARP_SITE (default /tmp/site)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 version=${WARP_VERSION:-1.20.0}
-piece_bytes=${WARP_PIECE_BYTES:-21000000}
+piece_bytes=${WARP_PIECE_BYTES:-50000000}
 pieces_dir=${WARP_PIECES:-.warp}
 stash_dir=${WARP_STASH:-/tmp/warp}
 site=${WARP_SITE:-/tmp/site}

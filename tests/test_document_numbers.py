@@ -437,6 +437,61 @@ def test_the_guidance_grid_table_is_its_record() -> None:
             np.sum(landed["0.5"] & ~landed["0.25"])])
 
 
+def test_the_warp_backend_figures_are_their_records() -> None:
+    """BENCHMARKS.md's H100 table of both MJX backends (bench/sim_bench.py's record), README's two rates, and the
+    1000-trial tables' largest difference and run times (bench/backend_table.py's record)."""
+    folder = ROOT / "bench/results/h100-warp-backend"
+    bench = json.loads((folder / "sim_bench_warp.json").read_text())
+    assert bench["settings"]["device"] == "NVIDIA H100 80GB HBM3" and bench["settings"]["hull_triangles"] == 504
+    for row in bench["rows"]:
+        _check("BENCHMARKS.md", rf"\| {row['backend']} \| {row['batch']} \| \**{NUMBER} M\** \| {NUMBER} \| {NUMBER} \| "
+               rf"{NUMBER} \| {NUMBER} \| {NUMBER} \|",
+               [row["physics_steps_per_s"] / 1e6, row["control_step_ms"], row["waves_ms_per_control_step"],
+                row["wrench_ms_per_control_step"], row["mjx_step_ms_per_control_step"], row["compile_s"]])
+    rate = {(r["backend"], r["batch"]): r["physics_steps_per_s"] / 1e6 for r in bench["rows"]}
+    _check("README.md", rf"the simulator runs {NUMBER} M physics steps per second at 16384 envs \(3.2 M on one H200\), "
+           rf"and {NUMBER} M under MJX's Warp backend", [rate["jax", 16384], rate["warp", 16384]])
+    table = json.loads((folder / "backend_table.json").read_text())
+    worst = max(abs(r[f"{k}_rel"]) for r in table["rows"] for k in ("mean_nest_tilt_deg", "mean_deck_tilt_deg"))
+    assert table["per_sea"] == 1000 and len(table["rows"]) == 6
+    _check("BENCHMARKS.md", rf"mean Nest and deck tilt within \*\*{NUMBER} %\*\* of each other", [100 * worst])
+    _check("README.md", rf"table agrees with JAX's within {NUMBER} %", [100 * worst])
+    times = re.findall(r"pid_ff (jax|warp): ([\d.]+) s with compile", (folder / "backend_table_output.txt").read_text())
+    _check("BENCHMARKS.md", rf"the 3000 trials in {NUMBER} s under Warp against {NUMBER} s under JAX",
+           [float(dict(times)["warp"]), float(dict(times)["jax"])])
+
+
+def test_the_gpu_guidance_grid_table_is_its_records() -> None:
+    """BENCHMARKS.md's 1000-trial H100 grid of FAST_BEYOND, from bench/guidance_grid.py's two records (each call's
+    paired column against its own flight of the shipped value), the best value, and the two flights of 0.5 disagreeing."""
+    folder = ROOT / "bench/results/h100-guidance-grid"
+    records = [json.loads((folder / name).read_text()) for name in ("guidance_grid_005_010.json", "guidance_grid_015_035.json")]
+    def stats(cell: dict, base: np.ndarray) -> list[float]:
+        outcome = np.array(cell["outcome"])
+        landed = outcome == "landed"
+        return [landed.sum(), np.sum(outcome == "crashed_touchdown"), np.sum(outcome == "crashed_hull"),
+                np.mean(np.array(cell["center_distance_m"])[landed]), np.mean(np.array(cell["time_s"])[landed]),
+                np.sum(landed & ~base), np.sum(base & ~landed)]
+    landed_of = {}
+    for record in records:
+        assert record["first"] == record["per_sea"] == 1000 and record["controller"] == "sac" and record["shipped"] == 0.5
+        base = np.array(record["cells"]["0.5"]["outcome"]) == "landed"
+        for value, cell in record["cells"].items():
+            landed_of.setdefault(value, []).append(np.array(cell["outcome"]) == "landed")
+            if value != "0.5":
+                _check("BENCHMARKS.md", rf"\| {re.escape(value)} \| \**(\d+)/1000\** \| (\d+) / (\d+) \| {NUMBER} \| {NUMBER} \| "
+                       rf"(\d+):(\d+) \|", stats(cell, base))
+    first, second = (stats(r["cells"]["0.5"], np.zeros(1000, bool))[:5] for r in records[::-1])
+    _check("BENCHMARKS.md", rf"\| 0.5 \(shipped\) \| (\d+)/1000, again (\d+)/1000 \| (\d+) / (\d+), again (\d+) / (\d+) \| "
+           rf"{NUMBER}, {NUMBER} \| {NUMBER}, {NUMBER} \|",
+           [first[0], second[0], first[1], first[2], second[1], second[2], first[3], second[3], first[4], second[4]])
+    best = max(landed_of, key=lambda v: landed_of[v][0].sum())
+    assert best == "0.1" and records[0]["best"] == 0.1
+    twice = landed_of["0.5"]
+    _check("BENCHMARKS.md", r"landed 722 and 726, with \*\*(\d+) trials landing in one run and not the other\*\*",
+           [np.sum(twice[0] != twice[1])])
+
+
 def test_the_landing_bench_physics_rate_is_its_record() -> None:
     """The H100 physics rates quoted under the table: at 16384 envs, envs x decisions x physics steps a decision (the
     task's physics rate over its decision rate) over the record's physics seconds; at one env, the time per step."""
