@@ -7,8 +7,11 @@
   never wind up past the workspace edge (anti-windup).
 * The heave layer: a PI loop on the platform's vertical velocity, estimated from the
   vessel IMU (gravity-removed vertical specific force, integrated through a leaky
-  integrator: the high-pass filter that drives the velocity estimate and so its setpoint
-  toward zero against the low-cost IMU's bias), plus a centering term toward mid-stroke.
+  integrator, after the accelerometer's offset is taken out: a slow mean of the same reading,
+  as the vessel's own vertical acceleration averages to zero), plus a centering term toward
+  mid-stroke. The leak alone bounds a bias b's velocity at tau b, not at zero: the loop then
+  parked the heave at -heave_gain tau centering_tau b (2.4 s^2 b: 71 mm per 3 mg sigma), at a
+  stroke end for ~15 % of the IMUs.
 * The USV position hold: cascaded PID position -> velocity -> force on x, y and heading
   -> yaw rate -> moment, from the GPS and compass, allocated to the four "+" thrusters.
 
@@ -29,6 +32,12 @@ from nest_mjx.sensors.suite import Readings
 from nest_mjx.vessel.mjcf import VesselConfig
 
 
+#: s, the time constant of the vertical accelerometer's offset estimate (the reading's slow mean: the vessel's own
+#: vertical acceleration averages to zero over the 1-10 s waves). Signal processing of the vessel IMU, as its
+#: attitude filter is, not a gain of the layers below: a locked Nest never reads it.
+ACCEL_OFFSET_TAU = 10.0
+
+
 @jax.tree_util.register_static
 @dataclasses.dataclass(frozen=True)
 class LowLevelParams:
@@ -36,9 +45,10 @@ class LowLevelParams:
 
     max_rate 0.6 rad/s (34 deg/s): above the vessel's roll/pitch rates in the rough
     preset and below what the legs can follow (0.25 m/s over the 0.3 m joint radius).
-    Heave: the velocity estimate leaks with a 2 s time constant (high-pass), the loop
-    cancels that velocity with gain 0.8 and pulls the heave setpoint back to mid-stroke
-    with a 1.5 s time constant, so the stroke is spent on the wave band only.
+    Heave: the vertical acceleration less its slow mean (`ACCEL_OFFSET_TAU`: the accelerometer's
+    offset) is integrated into a velocity estimate that leaks with a 2 s time constant
+    (high-pass), the loop cancels that velocity with gain 0.8 and pulls the heave setpoint
+    back to mid-stroke with a 1.5 s time constant, so the stroke is spent on the wave band only.
     Position hold: 0.3 1/s position gain into a velocity setpoint capped at 0.5 m/s,
     then 940 N per m/s (plus 156 N per m integral); heading 0.8 1/s into a yaw-rate
     setpoint capped at 0.3 rad/s, then 2900 N m per rad/s. For the 1170 kg vessel
@@ -79,6 +89,7 @@ class NestSetpoint(NamedTuple):
     pitch: jax.Array
     heave: jax.Array
     vertical_velocity: jax.Array  # high-passed estimate of the deck's vertical velocity, m/s
+    accel_bias: jax.Array  # the vertical acceleration's slow mean: the accelerometer's offset, m/s^2
 
 
 class HoldState(NamedTuple):
@@ -90,7 +101,7 @@ class HoldState(NamedTuple):
 def init_setpoint() -> NestSetpoint:
     """Level, mid-stroke setpoint with a zero velocity estimate."""
     zero = jnp.zeros((), jnp.float32)
-    return NestSetpoint(zero, zero, zero, zero)
+    return NestSetpoint(zero, zero, zero, zero, zero)
 
 
 def init_hold() -> HoldState:
@@ -114,7 +125,8 @@ def update_setpoint(
     """
     rate = jnp.clip(rate_command, -1.0, 1.0) * params.max_rate
     leak = jnp.exp(-dt / params.heave_leak_tau)
-    velocity = leak * setpoint.vertical_velocity + dt * vertical_accel
+    bias = setpoint.accel_bias + (1.0 - jnp.exp(-dt / ACCEL_OFFSET_TAU)) * (vertical_accel - setpoint.accel_bias)
+    velocity = leak * setpoint.vertical_velocity + dt * (vertical_accel - bias)
     heave_rate = -params.heave_gain * velocity - setpoint.heave / params.heave_centering_tau
     roll, pitch, heave = project_to_workspace(
         geom,
@@ -122,7 +134,7 @@ def update_setpoint(
         setpoint.pitch + dt * rate[1],
         setpoint.heave + dt * heave_rate * heave_enabled,
     )
-    return NestSetpoint(roll, pitch, heave, velocity)
+    return NestSetpoint(roll, pitch, heave, velocity, bias)
 
 
 def allocate_thrust(force_body: jax.Array, moment_z: jax.Array, arm_x: float, arm_y: float) -> jax.Array:
@@ -185,6 +197,7 @@ def low_level_step(
 
 
 __all__ = [
+    "ACCEL_OFFSET_TAU",
     "Command",
     "HoldState",
     "LowLevelParams",

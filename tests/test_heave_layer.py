@@ -1,12 +1,12 @@
-"""The heave layer must not park the Nest at a stroke end on the vertical accelerometer's offset.
+"""The heave layer does not park the Nest at a stroke end on the vertical accelerometer's offset.
 
-Found in notebooks/stabiliser_sweep.ipynb (size "full"): every active controller spent exactly 20 % of the scored
-time at a stroke end at U10 = 2 m/s (Omega_c 0.84) and 7 m/s (Omega_c 5), nearly flat seas, because 2 of each
+Found in notebooks/stabiliser_sweep.ipynb (size "full", H100): every active controller spent exactly 20 % of the
+scored time at a stroke end at U10 = 2 m/s (Omega_c 0.84) and 7 m/s (Omega_c 5), nearly flat seas, because 2 of each
 point's 10 trials drew a vessel-IMU z offset past 4.2 mg (the 3 mg turn-on sigma): the leaky velocity integrator
-holds a constant offset b at heave_leak_tau * b instead of zero, and the loop turns that into a heave setpoint of
+held a constant offset b at heave_leak_tau * b instead of zero, and the loop turned that into a heave setpoint of
 -heave_gain * heave_leak_tau * heave_centering_tau * b = -2.4 s^2 * b, past the 0.10 m half stroke (clipped there).
-Strict xfail until nest_mjx/sim/low_level.py takes the offset out (a slow mean of vertical_accel subtracted before
-the leaky integrator); remove the marker with that patch.
+`low_level.update_setpoint` now subtracts the reading's slow mean (`ACCEL_OFFSET_TAU`) before the leaky integrator;
+both tests failed before that.
 """
 
 import jax
@@ -32,11 +32,6 @@ def _heave(vertical_accel: np.ndarray) -> np.ndarray:
     return np.asarray(jax.jit(lambda a: jax.lax.scan(step, init_setpoint(), a)[1])(jnp.asarray(vertical_accel, jnp.float32)))
 
 
-pytestmark = pytest.mark.xfail(
-    strict=True, reason="heave layer integrates the accelerometer offset (the low_level.py patch of the stroke-end finding)"
-)
-
-
 @pytest.mark.parametrize("offset_mg", [-6.1, 7.7])  # the two pinned trials of the U10 = 2 m/s, Omega_c 0.84 point
 def test_accelerometer_offset_does_not_hold_the_heave_at_a_stroke_end(offset_mg: float) -> None:
     t = np.arange(round(60.0 / DT)) * DT
@@ -51,7 +46,7 @@ def test_an_offset_leaves_the_wave_band_heave_as_without_it() -> None:
     t = np.arange(round(60.0 / DT)) * DT
     omega = 2.0 * np.pi / 4.0
     wave = -0.05 * omega**2 * np.sin(omega * t)
-    swing = lambda h: 0.5 * (h.max() - h.min())
+    swing = lambda h: 0.5 * (h.max() - h.min())  # noqa: E731
     clean = _heave(wave)[t >= 40.0]
     biased = _heave(wave + 6e-3 * STANDARD_GRAVITY)[t >= 40.0]
     assert abs(np.mean(biased)) < 0.01
