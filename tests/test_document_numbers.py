@@ -451,6 +451,8 @@ def test_the_warp_backend_figures_are_their_records() -> None:
     rate = {(r["backend"], r["batch"]): r["physics_steps_per_s"] / 1e6 for r in bench["rows"]}
     _check("README.md", rf"the simulator runs {NUMBER} M physics steps per second at 16384 envs \(3.2 M on one H200\), "
            rf"and {NUMBER} M under MJX's Warp backend", [rate["jax", 16384], rate["warp", 16384]])
+    _check("README.md", rf"On one H100 it steps {NUMBER} x as many physics steps per second at 16384 envs",
+           [rate["warp", 16384] / rate["jax", 16384]])
     table = json.loads((folder / "backend_table.json").read_text())
     worst = max(abs(r[f"{k}_rel"]) for r in table["rows"] for k in ("mean_nest_tilt_deg", "mean_deck_tilt_deg"))
     assert table["per_sea"] == 1000 and len(table["rows"]) == 6
