@@ -48,7 +48,10 @@ from nest_mjx.cli import (RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, fin
 # One generic loop (`_train`: progress, checkpoints, exact resume, the learning curve) runs over a `Recipe`,
 # built from the run's recorded settings alone, so a resumed run rebuilds exactly the trainer that wrote the checkpoint.
 AGENTS = ("stabiliser", "lander")
-CPU_MAX_ENVS = 192  # XLA:CPU hangs in a wider batched mjx.step (docs/xla_cpu_batch_hang.py)
+#: Envs an agent may train on a CPU: XLA:CPU hangs in a wider batched step (docs/xla_cpu_batch_hang.py), and with the
+#: UAV, its sensors and the deck's stabiliser on board far sooner (48 landing envs hung, 32 ran: 2 cores, jaxlib 0.10.2;
+#: `mission.MISSION_CPU_CHUNK` likewise).
+CPU_MAX_ENVS = {"stabiliser": 192, "lander": 32}
 SAC_DIAGNOSTICS = ("alpha", "entropy", "q_mean", "critic_loss")  # logged per epoch beside the env metrics
 # Discount: a 2-step horizon. The Nest answers a rate command within ~3 control steps (the
 # legs' 60 ms lag), the reward is dense, and the memoryless policy cannot exploit wave
@@ -219,7 +222,7 @@ def _parser() -> OneLineParser:
                         "lander; default weights/stabiliser.npz)")
     parser.add_argument("--sea", choices=SEAS, help="sea-state band to train on (default rough)")
     parser.add_argument("--envs", type=positive_int, help="parallel envs (default: stabiliser 1024 on a GPU, 32 on a CPU; "
-                        "lander 2048 and 16)")
+                        "lander 2048 and 16; on a CPU at most 192 and 32)")
     parser.add_argument("--steps", type=positive_int, help="env transitions in all (default: sized to the machine)")
     parser.add_argument("--seed", type=seed, help="(default 0)")
     parser.add_argument("--out", help="run folder (default runs/<agent>-<sea>-<time>, runs/<sea>-<time> for all)")
@@ -292,9 +295,9 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
     gpu = jax.devices()[0].platform == "gpu"
     default_envs, default_steps = default_size(agent, gpu)
     envs = args.envs or default_envs
-    if not gpu and envs > CPU_MAX_ENVS:
-        parser.error(f"--envs {envs}: on a CPU at most {CPU_MAX_ENVS} (XLA:CPU hangs in a wider batched mjx.step; "
-                     "docs/xla_cpu_batch_hang.py)")
+    if not gpu and envs > CPU_MAX_ENVS[agent]:
+        parser.error(f"--envs {envs}: the {agent} on a CPU at most {CPU_MAX_ENVS[agent]} (XLA:CPU hangs in a wider "
+                     "batched step; docs/xla_cpu_batch_hang.py)")
     if envs % jax.device_count():
         parser.error(f"--envs {envs}: the envs must split evenly over the {jax.device_count()} devices")
     steps = args.steps or default_steps(envs)

@@ -8,6 +8,12 @@ timeout. Measured with jaxlib 0.10.2 on a 2-core CPU: 96, 128 and 192 envs finis
 `--xla_cpu_multi_thread_eigen=false`, `--xla_cpu_parallel_codegen_split_count=1` or
 `jax_cpu_enable_async_dispatch=False`. `nest_mjx.evaluation.trials` therefore runs CPU batches in
 chunks of `CPU_CHUNK` envs.
+
+With the UAV, its rendered sensors and the deck's stabiliser on board it comes far sooner (same jaxlib,
+2 cores, 2026-12-24/25): 48 missions in one run (`eval.py --controller sac --trials 16 --lander scripted`,
+three tries) and `train.py --agent lander --envs 48` stopped with every thread idle, while 32 ran. Missions
+therefore run in chunks of `mission.MISSION_CPU_CHUNK` = 32 on a CPU (the 48 above then finished in 378 s),
+and train.py takes at most 32 lander envs on a CPU.
 """
 
 from __future__ import annotations

@@ -11,7 +11,9 @@ CPU-sized and honest about it:
   sea, instead of 2-8 m and 6-12 m), so every landing is decided within ~20 s; every other number is the task's;
 - the child compiles with LLVM's cheap settings (conftest's CHEAP_COMPILE): half the compile time for twice the run time,
   which here is the better trade (the three programs' XLA compile, 70 s instead of 186 s on 2 shared cores);
-  with the session's persistent compilation cache, as tests/test_train_cli.py's children.
+  with the session's persistent compilation cache, as tests/test_train_cli.py's children;
+- the three trials in chunks of two (`CHUNK`), the path of every CPU evaluation of more missions than
+  `mission.MISSION_CPU_CHUNK`.
 The same run records the calm trial for rerun (`--rerun`, issue 15): the recording is checked against what that run
 scored. The bookkeeping around it (flags, JSON, Wilson intervals, the outcome table, the learned lander's plug) is
 tested with a fake mission in tests/test_eval_cli.py.
@@ -38,12 +40,16 @@ from nest_mjx.uav.task import LandingTask
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
 COLUMNS = ("mean_deck_tilt_deg", "mean_nest_tilt_deg", "efficacy_pct", "below_1deg_pct", "center_distance_m", "time_s")
+#: Missions per compiled run here: the three trials fly in two runs (the second padded), as a CPU evaluation of more
+#: than `mission.MISSION_CPU_CHUNK` missions does, with one compiled shape.
+CHUNK = 2
 #: eval.py run as `python eval.py ARGS`, the mission's task swapped for the short one first.
 CHILD = f"""
 import runpy, sys
 from nest_mjx.evaluation import mission
 from nest_mjx.uav.task import LandingTask
 mission.TASK = LandingTask(start_distance={SHORT.start_distance}, start_height={SHORT.start_height})
+mission.MISSION_CPU_CHUNK = {CHUNK}
 sys.argv = ["eval.py", *sys.argv[1:]]
 runpy.run_path("eval.py", run_name="__main__")
 """

@@ -70,6 +70,10 @@ MISSION_STREAM = 0x1A4D  # folded into a trial's sea key to seed its launch
 #: `--degrade` name -> the modality forced out (`rendering.MODALITIES`); "visual" is the RGB camera.
 DEGRADE_MODALITY: dict[str, str | None] = {"none": None, "visual": "rgb", "thermal": "thermal", "lidar": "lidar"}
 FLY_CHUNK = 10  # decisions per compiled call (1 s of flight): between calls the host checks for all-done
+#: Missions per compiled run on a CPU. The XLA:CPU hang of `trials.CPU_CHUNK` reaches far smaller batches with the
+#: UAV, its sensors and a stabiliser on board: 48 missions in one run hung (every thread idle; eval.py --controller
+#: sac --trials 16 --lander scripted, jaxlib 0.10.2, 2 cores, three tries), 32 ran on the pid_ff and SAC decks.
+MISSION_CPU_CHUNK = 32
 #: The landing task every mission figure is measured on (a test may shorten its start box).
 TASK = LandingTask()
 RENDER_SUITE = "as-built"  # nominal sensor noise, no faults but the forced one
@@ -313,7 +317,7 @@ def run_missions(
     except TypeError:
         lander = _ByIdentity(lander)
     n = len(seeds)
-    chunk, padded, mesh = chunks(n)
+    chunk, padded, mesh = chunks(n, cpu_chunk=MISSION_CPU_CHUNK)
     limit = max_decisions(env.task)
     outs, recorded = [], {}
     for start in range(0, padded.size, chunk):
@@ -365,6 +369,7 @@ def run_missions(
 __all__ = [
     "DEGRADE_MODALITY",
     "FLY_CHUNK",
+    "MISSION_CPU_CHUNK",
     "MISSION_STREAM",
     "TASK",
     "ClassicalLander",

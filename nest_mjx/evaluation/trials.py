@@ -147,12 +147,13 @@ rollout_metrics_jit = jax.jit(
 )
 
 
-def chunks(n: int, data_parallel: bool = True) -> tuple[int, np.ndarray, Mesh | None]:
-    """How `n` trials run: (chunk, trial index of every slot, mesh). All at once on an accelerator, `CPU_CHUNK` at a
-    time on a CPU, as whole chunks (the last padded with repeats: one compiled shape); with several devices
-    (`data_parallel`) a chunk holds a whole share for each and `mesh` splits it over them (`nest_mjx.sharding`)."""
+def chunks(n: int, data_parallel: bool = True, cpu_chunk: int | None = None) -> tuple[int, np.ndarray, Mesh | None]:
+    """How `n` trials run: (chunk, trial index of every slot, mesh). All at once on an accelerator, `cpu_chunk`
+    (default `CPU_CHUNK`) at a time on a CPU, as whole chunks (the last padded with repeats: one compiled shape); with
+    several devices (`data_parallel`) a chunk holds a whole share for each and `mesh` splits it over them
+    (`nest_mjx.sharding`)."""
     devices = jax.device_count() if data_parallel else 1
-    chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK)
+    chunk = n if jax.default_backend() != "cpu" else min(n, CPU_CHUNK if cpu_chunk is None else cpu_chunk)
     chunk = -(-chunk // devices) * devices
     return chunk, np.arange(-(-n // chunk) * chunk) % n, data_mesh() if devices > 1 else None
 
