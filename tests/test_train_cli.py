@@ -32,7 +32,8 @@ def _run(script: str, *args: str, cheap: bool = False, **env: str) -> subprocess
 @pytest.mark.parametrize(
     "args",
     [["--sea", "stormy"], ["--envs", "0"], ["--steps", "-5"], ["--seed", "x"], ["--resume", "/nonexistent/run"],
-     ["--envs", "256"], ["--agent", "lander", "--envs", "48"], ["--max-minutes", "0"], ["--sensors", "perfect"], ["--checkpoint-every", "-1"],
+     ["--envs", "256"], ["--agent", "lander", "--envs", "48"], ["--max-minutes", "0"], ["--sensors", "perfect"],
+     ["--checkpoint-every", "-1"],
      ["--agent", "pilot"], ["--stabiliser", "weights/stabiliser.npz"], ["--agent", "lander", "--stabiliser", "README.md"],
      ["--agent", "lander", "--stabiliser", "/nonexistent/stabiliser.npz"], ["--agent", "lander", "--resume", "/nonexistent"]],
 )
