@@ -99,7 +99,7 @@ class HoldState(NamedTuple):
 
 
 def init_setpoint() -> NestSetpoint:
-    """Level, mid-stroke setpoint with a zero velocity estimate."""
+    """Level, mid-stroke setpoint with zero velocity and accelerometer-offset estimates."""
     zero = jnp.zeros((), jnp.float32)
     return NestSetpoint(zero, zero, zero, zero, zero)
 
