@@ -494,6 +494,29 @@ def test_the_gpu_guidance_grid_table_is_its_records() -> None:
            [np.sum(twice[0] != twice[1])])
 
 
+def test_the_heave_fix_figures_are_their_records() -> None:
+    """BENCHMARKS.md's before/after of the heave layer's offset fix: pid_ff's stop hits per minute per sea state and
+    the largest change of a sea state's mean Nest tilt over both controllers, from bench/stop_hits.py's two records."""
+    folder = ROOT / "bench/results/cpu-heave-offset-fix"
+    before, after = (json.loads((folder / f"stop_hits_{name}.json").read_text()) for name in ("before", "after"))
+    assert before["seeds"] == after["seeds"] and before["accel_offset_z"] == after["accel_offset_z"]
+    winds = np.array(before["wind_speed"])
+
+    def per_sea(record: dict, controller: str, key: str) -> list[float]:
+        values = np.array(record["controllers"][controller][key])
+        return [values[winds == w].mean() for w in sorted(set(winds))]
+
+    hits = per_sea(before, "pid_ff", "stop_hits_per_min") + per_sea(after, "pid_ff", "stop_hits_per_min")
+    _check("BENCHMARKS.md", rf"stop hits per minute fell from \*\*{NUMBER} / {NUMBER} / {NUMBER} to {NUMBER} / "
+           rf"{NUMBER} / {NUMBER}\*\*", hits)
+    moved = max(abs(a - b) for c in ("pid_ff", "sac") for a, b in
+                zip(per_sea(after, c, "mean_nest_tilt_deg"), per_sea(before, c, "mean_nest_tilt_deg")))
+    _check("BENCHMARKS.md", rf"the mean Nest tilt moved by at most {NUMBER} deg per sea state", [moved])
+    _check("README.md", rf"moved no sea state's mean Nest tilt by more than {NUMBER} deg and took the legs' stop hits in "
+           rf"calm seas from {NUMBER} a minute to none", [moved, hits[0]])
+    assert hits[3] == 0.0
+
+
 def test_the_landing_bench_physics_rate_is_its_record() -> None:
     """The H100 physics rates quoted under the table: at 16384 envs, envs x decisions x physics steps a decision (the
     task's physics rate over its decision rate) over the record's physics seconds; at one env, the time per step."""
