@@ -105,10 +105,11 @@ for stage in $stages; do
             step 590 notebooks env NEST_MJX_NOTEBOOK_SIZE="${NOTEBOOK_SIZE:-full}" XLA_PYTHON_CLIENT_PREALLOCATE=false \
                 python3 bench/execute_notebooks.py --out "$out/notebooks" notebooks/*.ipynb ;;
         guidancegrid)  # issue 14: the scripted lander's FAST_BEYOND over GUIDANCE_VALUES on MISSION_TRIALS rough trials
-            # (default 1000), SAC deck (bench/guidance_grid.py; writes its record after every value)
+            # (default 1000), SAC deck (bench/guidance_grid.py; writes its record after every value); the default grid
+            # brackets the best of bench/results/h100-guidance-grid (0.1); there 4 values took a 340 s call, 3 a 301 s one
             step 590 guidance_grid env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/guidance_grid.py \
                 --per-sea 1000 --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" \
-                --values ${GUIDANCE_VALUES:-0.15 0.25 0.35} --json "$out/guidance_grid.json" ;;
+                --values ${GUIDANCE_VALUES:-0.05 0.1 0.15 0.25 0.35} --json "$out/guidance_grid.json" ;;
         warpsim)  # issue 16: the simulator under MJX's Warp backend beside its JAX one (env WARP_BATCHES); warp-lang
             # comes in pieces over earlier calls (bench/warp_wheel.sh: each call begins with its stash)
             step 60 warp_install bash bench/warp_wheel.sh install
