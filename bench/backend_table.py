@@ -39,15 +39,15 @@ def main(argv: list[str] | None = None) -> int:
     commit, dirty = git_commit()
     record = {"command": " ".join(["python", *sys.argv]), "commit": commit, "dirty": dirty,
               "device": jax.devices()[0].device_kind, "per_sea": args.per_sea, "rows": []}
+    sims = {backend: Simulator(SimConfig(backend=backend)) for backend in ("jax", "warp")}
     for controller in args.controllers:
-        means = {}
-        for backend in ("jax", "warp"):
-            sim = Simulator(SimConfig(backend=backend))
-            stabiliser = None
-            if controller == "sac":
-                from agents.inference import Policy
+        stabiliser = None
+        if controller == "sac":
+            from agents.inference import Policy
 
-                stabiliser = policy_stabiliser(Policy.load(args.weights))
+            stabiliser = policy_stabiliser(Policy.load(args.weights))
+        means = {}
+        for backend, sim in sims.items():
             start = time.perf_counter()
             out = trials.run_trials(controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds, sim=sim,
                                     stabiliser=stabiliser)

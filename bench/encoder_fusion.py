@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 from eval import policy_stabiliser  # noqa: E402
 from nest_mjx.control.stabilisers import baseline, closed_loop  # noqa: E402
 from nest_mjx.sensors.settling import WARMUP_S  # noqa: E402
-from nest_mjx.evaluation.trials import SENSOR_STREAM, run_trials, sea_states  # noqa: E402
+from nest_mjx.evaluation.trials import run_trials, sea_states, trial_start  # noqa: E402
 from nest_mjx.rotations import rpy_from_quat  # noqa: E402
 from nest_mjx.sensors.suite import SensorSuite  # noqa: E402
 from nest_mjx.sim.nest_attitude import platform_rp_through_hull  # noqa: E402
@@ -64,7 +64,7 @@ def estimates_along(sim: Simulator, stabiliser, seas, seconds: float) -> tuple[n
         return jnp.stack([truth, own, platform_rp_through_hull(state.sensors, state.readings.encoder_rph, geom)])
 
     def run(sea):
-        state = sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)
+        state = trial_start(sim, sea)
         record = lambda s: (jax.vmap(sim.tilts)(s)[1], jax.vmap(estimates)(s))  # noqa: E731
         return closed_loop(sim, stabiliser, state, round(seconds / dt), record)
 

@@ -28,11 +28,9 @@ from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
 
 
 def accel_offsets(seeds: np.ndarray, wind_speed: np.ndarray, wind_direction_deg: np.ndarray) -> np.ndarray:
-    """Each trial's vessel-IMU vertical accelerometer offset (m/s^2), as the simulator draws it at reset."""
-    sim = trials.default_simulator()
+    """Each trial's vessel-IMU vertical accelerometer offset (m/s^2), as its trials draw it at power-on."""
     sea = trials.sea_states(wind_speed, wind_direction_deg, seeds)
-    keys = jax.vmap(lambda k: jax.random.fold_in(k, trials.SENSOR_STREAM))(sea.key)
-    state = jax.jit(sim.reset)(keys, sea)
+    state = jax.jit(trials.trial_start, static_argnums=0)(trials.default_simulator(), sea)
     return np.asarray(state.sensors.vessel_imu.accel_bias)[:, 2]
 
 

@@ -449,6 +449,13 @@ def test_the_warp_backend_figures_are_their_records() -> None:
                [row["physics_steps_per_s"] / 1e6, row["control_step_ms"], row["waves_ms_per_control_step"],
                 row["wrench_ms_per_control_step"], row["mjx_step_ms_per_control_step"], row["compile_s"]])
     rate = {(r["backend"], r["batch"]): r["physics_steps_per_s"] / 1e6 for r in bench["rows"]}
+    row = {(r["backend"], r["batch"]): r for r in bench["rows"]}
+    mjx_ratio = [row["jax", b]["mjx_step_ms_per_control_step"] / row["warp", b]["mjx_step_ms_per_control_step"]
+                 for b in (4096, 16384)]
+    _check("BENCHMARKS.md", rf"Warp's `mjx.step` is {NUMBER}-{NUMBER} x faster", sorted(mjx_ratio))
+    wide = row["warp", 16384]
+    _check("BENCHMARKS.md", rf"the hull wrench \({NUMBER} ms, {NUMBER} %\) is now the largest part",
+           [wide["wrench_ms_per_control_step"], 100 * wide["wrench_ms_per_control_step"] / wide["control_step_ms"]])
     _check("README.md", rf"the simulator runs {NUMBER} M physics steps per second at 16384 envs \(3.2 M on one H200\), "
            rf"and {NUMBER} M under MJX's Warp backend", [rate["jax", 16384], rate["warp", 16384]])
     _check("README.md", rf"On one H100 it steps {NUMBER} x as many physics steps per second at 16384 envs",
@@ -515,6 +522,27 @@ def test_the_heave_fix_figures_are_their_records() -> None:
     _check("README.md", rf"moved no sea state's mean Nest tilt by more than {NUMBER} deg and took the legs' stop hits in "
            rf"calm seas from {NUMBER} a minute to none", [moved, hits[0]])
     assert hits[3] == 0.0
+
+
+def test_the_heave_offset_figures_are_the_layers_constants() -> None:
+    """The heave layer's old offset gain (heave_gain x heave_leak_tau x heave_centering_tau, s^2), the offset that
+    reached the stroke's end with it, and the turn-on sigma, where BENCHMARKS.md, README.md and low_level's docstring
+    quote them."""
+    from nest_mjx.nest.kinematics import NestGeometry
+    from nest_mjx.sensors.imu import STANDARD_GRAVITY, ImuParams
+    from nest_mjx.sim.low_level import LowLevelParams
+
+    params = LowLevelParams()
+    gain = params.heave_gain * params.heave_leak_tau * params.heave_centering_tau
+    sigma_mg = 1e3 * ImuParams().accel_turn_on_sigma / STANDARD_GRAVITY
+    end_mg = 1e3 * NestGeometry().stroke / gain / STANDARD_GRAVITY
+    _check("BENCHMARKS.md", rf"held the Nest {NUMBER} s\^2 x b away from mid-stroke, at a stroke end for the whole trial "
+           rf"past about {NUMBER} mg", [gain, end_mg])
+    _check("README.md", rf"the heave layer held the Nest about {NUMBER} s\^2 times", [gain])
+    _check("README.md", rf"at a stroke end wherever it passed about {NUMBER} mg \(its turn-on sigma is {NUMBER} mg\)",
+           [end_mg, sigma_mg])
+    _check("nest_mjx/sim/low_level.py", rf"\({NUMBER} s\^2 b: {NUMBER} mm per {NUMBER} mg sigma\)",
+           [gain, 1e3 * gain * sigma_mg * 1e-3 * STANDARD_GRAVITY, sigma_mg])
 
 
 def test_the_landing_bench_physics_rate_is_its_record() -> None:

@@ -58,7 +58,7 @@ from nest_mjx.control.stabilisers import Stabiliser, observe
 from nest_mjx.envs.landing import PARKED, NestLandingEnv
 from nest_mjx.sensors.settling import WARMUP_S
 from nest_mjx.evaluation.trajectory import LandingFrame, Trajectory, trial_frame
-from nest_mjx.evaluation.trials import SENSOR_STREAM, chunks, sea_states
+from nest_mjx.evaluation.trials import chunks, sea_states, trial_start
 from nest_mjx.sharding import place
 from nest_mjx.rendering import MODALITIES, RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.sensors.suite import SENSOR_SUITES, SensorSuite
@@ -191,7 +191,7 @@ def warm_up(env: NestLandingEnv, sea) -> tuple[SimState, Any, jax.Array]:
     sim = env.sim
     fn, params, memory = env.stabiliser
     n = sea.wind_speed.shape[0]
-    state = sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)
+    state = trial_start(sim, sea)
     park = jax.vmap(lambda d: env.layout.place(d, jnp.asarray(PARKED, jnp.float32), jnp.zeros(())))
     state = state._replace(data=park(state.data))  # held there at rest until the launch (`UavPayload`)
     memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), memory)

@@ -64,13 +64,12 @@ def trial_frame(sim: Simulator, state: SimState, platform_rate: jax.Array, tilts
     """The frame of batched env `env` after a step: `state` and `platform_rate` (the stabiliser's commands) batched,
     `tilts` the step's (deck, nest)."""
     pick = lambda x: jnp.take(x, env, axis=0)  # noqa: E731
-    data = jax.tree.map(lambda x: pick(x) if x.ndim and x.shape[0] else x, state.data)  # Warp's Data has empty fields
     return TrialFrame(
         wave_time=pick(state.time),
-        qpos=data.qpos,
-        leg_lengths=sim.layout.leg_lengths(data),
+        qpos=pick(state.data.qpos),
+        leg_lengths=pick(jax.vmap(sim.layout.leg_lengths)(state.data)),
         actions=pick(platform_rate),
-        thrust=data.ctrl[np.array([sim.model.actuator(name).id for name in THRUSTERS])],
+        thrust=pick(state.data.ctrl)[np.array([sim.model.actuator(name).id for name in THRUSTERS])],
         deck_tilt=pick(tilts[0]),
         nest_tilt=pick(tilts[1]),
     )

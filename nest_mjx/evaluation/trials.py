@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh
 
-from nest_mjx.sim.simulator import Simulator
+from nest_mjx.sim.simulator import SimState, Simulator
 from nest_mjx.control.stabilisers import Stabiliser, baseline, observe
 from nest_mjx.sensors.settling import WARMUP_S
 from nest_mjx.evaluation.trajectory import Trajectory, trial_frame
@@ -65,6 +65,12 @@ def sea_states(wind_speed: np.ndarray, wind_direction_deg: np.ndarray, seeds: np
     )
 
 
+def trial_start(sim: Simulator, sea: SeaState) -> SimState:
+    """Every trial at sensor power-on, its sensors seeded from its own sea key (`SENSOR_STREAM`): the same noise and
+    biases for every controller, batch and mission."""
+    return sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)
+
+
 def rollout_metrics(
     sim: Simulator,
     stabiliser: Stabiliser,
@@ -87,8 +93,7 @@ def rollout_metrics(
     `trajectory` (static) adds `trajectory`: the `TrialFrame` of env `trajectory_env` at every step.
     """
     batch = sea.wind_speed.shape[0]
-    # Sensor noise from each trial's own seed: the same for every controller and batch.
-    state = sim.reset(jax.vmap(lambda k: jax.random.fold_in(k, SENSOR_STREAM))(sea.key), sea)
+    state = trial_start(sim, sea)
     memory = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), memory)
     act = jax.vmap(stabiliser, in_axes=(0 if per_env_params else None, 0, 0))
     one_deg = jnp.deg2rad(1.0)
@@ -237,4 +242,5 @@ __all__ = [
     "rollout_metrics_jit",
     "run_trials",
     "sea_states",
+    "trial_start",
 ]
