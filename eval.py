@@ -57,8 +57,8 @@ from collections.abc import Sequence
 from tqdm import tqdm
 
 from nest_mjx.evaluation import report
-from nest_mjx.cli import (FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser, finite_float, positive_int, seed,
-                          use_compilation_cache)
+from nest_mjx.cli import (BACKEND_HELP, BACKEND_NAMES, FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser,
+                          finite_float, positive_int, seed, use_compilation_cache)
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 from nest_mjx.sensors.settling import WARMUP_S
 
@@ -142,6 +142,7 @@ def _parser() -> OneLineParser:
                              "(default 0 360: the full circle)")
     parser.add_argument("--sensors", choices=SENSOR_SUITE_NAMES, default="as-built",
                         help="the simulator's sensor suite (default as-built)")
+    parser.add_argument("--backend", choices=BACKEND_NAMES, default="auto", help=BACKEND_HELP)
     parser.add_argument("--fault", choices=FAULT_NAMES, default="none",
                         help="a sensor fault from the end of the warm-up on (default none)")
     parser.add_argument("--rerun", type=_rrd_path, metavar="FILE.rrd", help="record one trial (--trial) for rerun")
@@ -152,14 +153,14 @@ def _parser() -> OneLineParser:
     return parser
 
 
-def simulator(sensors: str, fault: str = "none", onset_s: float = 0.0):
-    """The simulator with the named sensor suite and fault from `onset_s` (imports jax and MuJoCo): the process's
-    shared default one where that is the default suite, so that its trials reuse compilations already made."""
+def simulator(sensors: str, fault: str = "none", onset_s: float = 0.0, backend: str = "auto"):
+    """The simulator with the named sensor suite, fault from `onset_s` and MJX backend (imports jax and MuJoCo): the
+    process's shared default one where those are the defaults, so that its trials reuse compilations already made."""
     from nest_mjx.evaluation.trials import default_simulator
     from nest_mjx.sensors.suite import with_fault
     from nest_mjx.sim.simulator import SimConfig, Simulator
 
-    config = SimConfig(sensors=with_fault(sensors, fault, onset_s))
+    config = SimConfig(sensors=with_fault(sensors, fault, onset_s), backend=backend)
     return default_simulator() if config == default_simulator().config else Simulator(config)
 
 
@@ -253,6 +254,12 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.fault not in FAULTS:
         parser.error(f"--fault {args.fault!r} is not in nest_mjx.sensors.faults.FAULTS {tuple(FAULTS)}")
+    from nest_mjx.sim.config import resolve_backend
+
+    try:
+        backend = resolve_backend(args.backend)  # recorded: the implementation that runs ("auto" resolved)
+    except ValueError as err:
+        parser.error(f"--backend {args.backend}: {err}")
     learned = {} if policy is None else {"stabiliser": policy_stabiliser(policy)}
     # Finished trials with an ETA on stderr (off with --quiet or where stderr is no terminal).
     with tqdm(total=len(plan), unit="trial", desc=args.controller if lander_name is None else f"{args.controller}, {lander_name}",
@@ -264,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
                                          lander_name, loaded_lander, shown | record)
             task, sim = env.task, env.sim
         else:
-            sim = simulator(args.sensors, args.fault, args.warmup)
+            sim = simulator(args.sensors, args.fault, args.warmup, args.backend)
             results, landing = trials.run_trials(args.controller, plan.wind_speed, plan.wind_direction_deg, plan.seeds,
                                                  warmup_s=args.warmup, scored_s=duration, sim=sim, **learned, **record,
                                                  **shown), None
@@ -296,14 +303,15 @@ def main(argv: list[str] | None = None) -> int:
               "waves from starboard), mean ± 95 % CI:\n\n" + report.format_quadrant_table(summary))
     if summary["nonfinite_trials"]:
         print(f"\nn/f: the physics went non-finite in {summary['nonfinite_trials']} trial(s); left out of the means")
-    print(f"\nwall time: {wall_s:.1f} s for {len(plan)} trials in one parallel run (import and compilation included)")
+    print(f"\nwall time: {wall_s:.1f} s for {len(plan)} trials in one parallel run (import and compilation included), "
+          f"MJX backend {backend}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             run = {"controller": args.controller, "weights": weights if policy is not None else None,
                    "weights_sha256": weights_sha256,
                    "sensors": args.sensors, "fault": args.fault,
                    "trials": args.trials, "directions_deg": None if args.trials == "paper" else list(directions),
-                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": duration,
+                   "seed": args.seed, "warmup_s": args.warmup, "duration_s": duration, "backend": backend,
                    "commit": commit, "commit_dirty": dirty}
             if mission:
                 run |= {"mission": "on", "lander": lander_name, "lander_weights": lander_path,
@@ -376,7 +384,8 @@ def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan
                      f"{tuple(mission.DEGRADE_MODALITY)}")
     from nest_mjx.sensors.suite import with_fault
 
-    env = mission.mission_env(stabiliser, with_fault(args.sensors, args.fault, args.warmup), degrade, args.warmup)
+    env = mission.mission_env(stabiliser, with_fault(args.sensors, args.fault, args.warmup), degrade, args.warmup,
+                              backend=args.backend)
     if learned is None:
         lander = mission.reference_lander(lander_name, env)
     else:

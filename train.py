@@ -40,8 +40,8 @@ from typing import IO, Any, NamedTuple
 from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
-from nest_mjx.cli import (RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float, nonnegative_float, positive_float,
-                          positive_int, residual_scale, seed, use_compilation_cache)
+from nest_mjx.cli import (BACKEND_HELP, BACKEND_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float,
+                          nonnegative_float, positive_float, positive_int, residual_scale, seed, use_compilation_cache)
 
 
 # --- what each agent's run needs: its default size, its trainer, its logged row and its export -----------------
@@ -124,7 +124,8 @@ def stabiliser_recipe(settings: dict) -> Recipe:
         sac=SACConfig(batch_size=batch, init_alpha=0.1, gamma=GAMMA),
     )
     base = None if settings["base"] == "none" else settings["base"]
-    env = make_training_env(settings["sea"], settings["episode_steps"], SimConfig(sensors=SENSOR_SUITES[settings["sensors"]]),
+    sim_config = SimConfig(sensors=SENSOR_SUITES[settings["sensors"]], backend=settings.get("backend", "auto"))
+    env = make_training_env(settings["sea"], settings["episode_steps"], sim_config,
                             learn_after_s=settings["learn_after"], base=base,
                             residual_scale=settings.get("residual_scale", RESIDUAL_SCALE))  # none without a base
     init_fn, epoch_fn = make_train(env, config)
@@ -167,6 +168,7 @@ def lander_recipe(settings: dict) -> Recipe:
     from agents.ppo_train import PPOTrainConfig, make_train
     from nest_mjx.envs.autoreset import LandingAutoReset
     from nest_mjx.envs.landing import NestLandingEnv
+    from nest_mjx.sim.simulator import SimConfig
 
     envs = settings["envs"]
     wide = envs >= 256
@@ -177,7 +179,8 @@ def lander_recipe(settings: dict) -> Recipe:
                       imitation_floor=0.1 if wide else 1.0),
     )
     stabiliser = policy_stabiliser(Policy.load(settings["stabiliser"]))
-    env = LandingAutoReset(NestLandingEnv(sea=settings["sea"], stabiliser=stabiliser, suite=settings["suite"]))
+    env = LandingAutoReset(NestLandingEnv(sea=settings["sea"], stabiliser=stabiliser, suite=settings["suite"],
+                                          config=SimConfig(backend=settings.get("backend", "auto"))))
     init_fn, epoch_fn = make_train(env, config)
 
     def row(m: dict, elapsed: float) -> dict:
@@ -241,6 +244,7 @@ def _parser() -> OneLineParser:
                         help="with --base: the residual's reach, its action in [-1, 1] times S added to the base's "
                         "command in [-1, 1] (default 0.25, nest_mjx.envs.stabiliser.RESIDUAL_SCALE; --resume keeps "
                         "the run's own)")
+    parser.add_argument("--backend", choices=BACKEND_NAMES, help=BACKEND_HELP)
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
     parser.add_argument("--quiet", action="store_true",
@@ -276,6 +280,10 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
             recorded.setdefault("residual_scale", RESIDUAL_SCALE)  # a residual from before --residual-scale: that reach
     import jax
 
+    recorded.setdefault("backend", "jax")  # a run from before --backend: MJX's JAX implementation, the only one then
+    if args.backend is not None and _backend(args.backend, parser) != recorded["backend"]:
+        parser.error(f"--backend {args.backend}: the run in {args.resume!r} steps with {recorded['backend']!r} "
+                     "(--resume keeps the run's settings)")
     if recorded.setdefault("devices", 1) != jax.device_count():  # its envs and replay rows split over that many
         parser.error(f"--resume {args.resume!r}: the run trains on {recorded['devices']} devices and JAX sees "
                      f"{jax.device_count()}; resume it on {recorded['devices']} (CUDA_VISIBLE_DEVICES)")
@@ -305,7 +313,7 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
         parser.error(f"--steps {steps} is less than one step of {envs} envs")
     _check_new_folder(folder, parser)
     common = {"agent": agent, "sea": args.sea or "rough", "envs": envs, "steps": steps, "seed": args.seed or 0,
-              "devices": jax.device_count()}
+              "devices": jax.device_count(), "backend": _backend(args.backend or "auto", parser)}
     if agent == "stabiliser":
         from nest_mjx.envs.stabiliser import RESIDUAL_SCALE
         from nest_mjx.sensors.settling import WARMUP_S
@@ -316,6 +324,16 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
                                     "learn_after": learn_after, "base": args.base or "none",
                                     "device": jax.devices()[0].device_kind}
     return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
+
+
+def _backend(name: str, parser: OneLineParser) -> str:
+    """The MJX implementation `--backend name` runs ("auto" resolved), or a one-line error where it is not installed."""
+    from nest_mjx.sim.config import resolve_backend
+
+    try:
+        return resolve_backend(name)
+    except ValueError as err:
+        parser.error(f"--backend {name}: {err}")
 
 
 def _check_new_folder(folder: str, parser: OneLineParser) -> None:

@@ -5,7 +5,7 @@
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
-#           decks degrade brax suite extreme notebooks warpsim guidancegrid
+#           decks degrade brax suite extreme notebooks warpinstall warpsim backendtrain guidancegrid
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -74,8 +74,9 @@ for stage in $stages; do
                 step 120 "ideal1000_$c" python3 eval.py --controller "$c" $(weights "$c") --sensors ideal --trials 1000 --mission off --json "$out/ideal1000_$c.json"
             done ;;
         landingbench)  # issue 13: nest_landing decisions/s (env LANDING_BATCHES; ~1 min of compile each on an H200)
+            # under each of LANDING_BACKENDS (default auto: Warp where warpinstall ran)
             step 560 landing_bench env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/landing_bench.py \
-                --batches ${LANDING_BATCHES:-1024 4096} --json "$out/landing_bench.json" ;;
+                --batches ${LANDING_BATCHES:-1024 4096} --backends ${LANDING_BACKENDS:-auto} --json "$out/landing_bench.json" ;;
         missions)  # issue 14: the whole mission over MISSION_TRIALS (default 200) per sea state on the SAC deck, the
             # shipped lander and the two references (the shipped lander's took 185 s with compile on one H200)
             for l in learned classical scripted; do
@@ -110,6 +111,11 @@ for stage in $stages; do
             step 590 guidance_grid env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/guidance_grid.py \
                 --per-sea 1000 --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" \
                 --values ${GUIDANCE_VALUES:-0.05 0.1 0.15 0.25 0.35} --json "$out/guidance_grid.json" ;;
+        warpinstall)  # issue 16: warp-lang into /tmp/site from the pieces earlier calls stashed (bench/warp_wheel.sh)
+            step 60 warp_install bash bench/warp_wheel.sh install ;;
+        backendtrain)  # issue 16: the stabiliser's training run (as train) under each of BACKENDS (default "jax warp";
+            # warp needs warpinstall first), each in OUT/train_B
+            for b in ${BACKENDS:-jax warp}; do train_stabiliser "train_$b" "$out/train_$b" --backend "$b" $train_flags; done ;;
         warpsim)  # issue 16: the simulator under MJX's Warp backend beside its JAX one (env WARP_BATCHES); warp-lang
             # comes in pieces over earlier calls (bench/warp_wheel.sh: each call begins with its stash)
             step 60 warp_install bash bench/warp_wheel.sh install

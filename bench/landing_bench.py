@@ -1,7 +1,7 @@
 """Benchmark of `nest_landing`: decisions per second against batch size, split into physics, rendering and the rest.
 
     python bench/landing_bench.py [--batches 1 256 1024 4096 16384] [--decisions 10] [--stabiliser sac]
-        [--suite degraded] [--sea rough] [--json FILE]
+        [--suite degraded] [--sea rough] [--backends jax warp] [--json FILE]
 
 Issue 13's measure of the coupled env (its target at 4096 envs: 40 000 decisions/s, rendering at most a third of
 the step). The env is built as train.py builds the lander's: the shipped SAC stabiliser (weights/stabiliser.npz
@@ -19,6 +19,7 @@ Actions: uniform random ids per env and decision (a fixed key), as an untrained 
 network and `LandingAutoReset`'s restarts are not timed. An episode that ends inside the K decisions is stepped
 on (brax steps a done state like any other), at the same cost. Compile time is reported apart; runs are best of 3.
 Default batches: 1-16 on a CPU, 1-16384 on an accelerator; a batch that runs out of memory is reported as such.
+`--backends` runs the rows under each of MJX's implementations (`SimConfig.backend`, default auto), side by side.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from nest_mjx.control.landers import twist_command
 from nest_mjx.envs.landing import LandingState, NestLandingEnv
 from nest_mjx.rendering import RENDER_SUITES
 from nest_mjx.rotations import rpy_from_quat
+from nest_mjx.sim.config import BACKEND_CHOICES, SimConfig
 from nest_mjx.uav.navigation import nav_estimate
 from waves.sea_state import BANDS
 
@@ -128,12 +130,14 @@ def main() -> None:
     parser.add_argument("--stabiliser", default="sac", choices=STABILISERS)
     parser.add_argument("--suite", default=LANDER_SUITE, choices=sorted(RENDER_SUITES))
     parser.add_argument("--sea", default="rough", choices=sorted(BANDS))
+    parser.add_argument("--backends", nargs="+", choices=BACKEND_CHOICES, default=["auto"])
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     device = jax.devices()[0]
     batches = args.batches or (CPU_BATCHES if device.platform == "cpu" else ACCELERATOR_BATCHES)
     stabiliser = policy_stabiliser(Policy.load(SHIPPED_STABILISER)) if args.stabiliser == "sac" else args.stabiliser
-    env = NestLandingEnv(sea=args.sea, stabiliser=stabiliser, suite=args.suite)
+    envs = [NestLandingEnv(sea=args.sea, stabiliser=stabiliser, suite=args.suite, config=SimConfig(backend=backend))
+            for backend in args.backends]
     commit, dirty = git_commit()
     commit_text = f"{(commit or 'unknown')[:7]}{' (dirty)' if dirty else ''}"
     print(
@@ -141,7 +145,8 @@ def main() -> None:
         f"sea {args.sea}, {args.decisions} decisions a run, commit {commit_text}"
     )
     print(
-        f"{'batch':>7} {'compile s':>10} {'step ms':>9} {'decisions/s':>12} {'physics':>8} {'rendering':>10} {'rest':>6}"
+        f"{'backend':>7} {'batch':>7} {'compile s':>10} {'step ms':>9} {'decisions/s':>12} {'physics':>8} "
+        f"{'rendering':>10} {'rest':>6}"
     )
     record = {
         "device": device.device_kind,
@@ -157,31 +162,35 @@ def main() -> None:
         "rows": [],
     }
     rows = record["rows"]
-    for batch in batches:
-        try:
-            row = bench(env, batch, args.decisions)
-        except jax.errors.JaxRuntimeError as error:
-            if not out_of_memory(error):
-                raise
-            row = {"batch": batch, "error": "out of memory"}
-        rows.append(row)
-        if "error" in row:
-            print(f"{batch:>7} out of memory")
-        else:
+    for env in envs:
+        backend = env.sim.backend
+        for batch in batches:
+            try:
+                row = {"backend": backend} | bench(env, batch, args.decisions)
+            except jax.errors.JaxRuntimeError as error:
+                if not out_of_memory(error):
+                    raise
+                row = {"backend": backend, "batch": batch, "error": "out of memory"}
+            rows.append(row)
+            if "error" in row:
+                print(f"{backend:>7} {batch:>7} out of memory")
+            else:
+                print(
+                    f"{backend:>7} {batch:>7} {row['compile_s']:>10.1f} {row['step_ms']:>9.2f} "
+                    f"{row['decisions_per_s']:>12.0f} {100 * row['physics_share']:>7.0f}% "
+                    f"{100 * row['render_share']:>9.0f}% {100 * row['rest_share']:>5.0f}%"
+                )
+            if args.json:  # after every batch: a run cut short keeps the batches it finished
+                args.json.parent.mkdir(parents=True, exist_ok=True)
+                args.json.write_text(json.dumps(record, indent=2) + "\n")
+        target = next((r for r in rows if r["backend"] == backend and r["batch"] == TARGET_BATCH and "error" not in r),
+                      None)
+        if target:
+            met = target["decisions_per_s"] >= TARGET_RATE and target["render_share"] <= TARGET_RENDER_SHARE
             print(
-                f"{batch:>7} {row['compile_s']:>10.1f} {row['step_ms']:>9.2f} {row['decisions_per_s']:>12.0f} "
-                f"{100 * row['physics_share']:>7.0f}% {100 * row['render_share']:>9.0f}% {100 * row['rest_share']:>5.0f}%"
+                f"issue 13 target at {TARGET_BATCH} envs ({TARGET_RATE} decisions/s, rendering <= 1/3), {backend}: "
+                f"{'met' if met else 'not met'}"
             )
-        if args.json:  # after every batch: a run cut short keeps the batches it finished
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(record, indent=2) + "\n")
-    target = next((r for r in rows if r["batch"] == TARGET_BATCH and "error" not in r), None)
-    if target:
-        met = target["decisions_per_s"] >= TARGET_RATE and target["render_share"] <= TARGET_RENDER_SHARE
-        print(
-            f"issue 13 target at {TARGET_BATCH} envs ({TARGET_RATE} decisions/s, rendering <= 1/3): "
-            f"{'met' if met else 'not met'}"
-        )
     if args.json:
         print(f"wrote {args.json}")
 

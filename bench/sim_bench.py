@@ -67,7 +67,7 @@ def bench(sim: Simulator, batch: int, steps: int) -> dict:
     _, t_solver = timed(solver_only, state.data)
     physics_steps = batch * steps * cfg.substeps
     return {
-        "backend": cfg.backend,
+        "backend": sim.backend,
         "batch": batch,
         "physics_steps_per_s": physics_steps / t_full,
         "control_step_ms": 1e3 * t_full / steps,

@@ -17,6 +17,10 @@ FAULT_NAMES: tuple[str, ...] = ("none", "imu-frozen", "imu-delayed", "imu-biased
 #: The baselines a residual stabiliser policy can sit on, for `train.py --base` before jax is imported: those with a
 #: linear form for the policy file (`nest_mjx.control.stabilisers.LINEAR_FORMS`; tests/test_eval_cli.py checks them).
 RESIDUAL_BASES: tuple[str, ...] = ("pid", "pid_ff")
+#: `nest_mjx.sim.config.BACKEND_CHOICES`, for the scripts' `--backend` before jax is imported (checked likewise).
+BACKEND_NAMES: tuple[str, ...] = ("auto", "jax", "warp")
+BACKEND_HELP = ("MJX's implementation of the physics step: jax, warp (NVIDIA GPUs, pip install 'mujoco-mjx[warp]') or "
+                "auto (default: warp on a GPU where it is installed, else jax)")
 
 
 #: The persistent compilation cache's folder unless JAX_COMPILATION_CACHE_DIR or NEST_MJX_JAX_CACHE names another;

@@ -18,7 +18,8 @@ import pytest
 from scipy import stats
 
 import nest_mjx.evaluation
-from nest_mjx.cli import FAULT_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES
+from nest_mjx.cli import BACKEND_NAMES, FAULT_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES
+from nest_mjx.sim.config import BACKEND_CHOICES
 from nest_mjx.control.stabilisers import LINEAR_FORMS
 from nest_mjx.evaluation import report
 from nest_mjx.evaluation.metrics import efficacy_pct, summarise, t_quantile
@@ -65,7 +66,7 @@ def fake_trials(monkeypatch: pytest.MonkeyPatch, eval_cli: types.ModuleType) -> 
         return {"mean_deck_tilt_deg": deck, "mean_nest_tilt_deg": nest, "below_1deg_pct": below, "nonfinite": nonfinite}
 
     fake.run_trials = run_trials
-    monkeypatch.setattr(eval_cli, "simulator", lambda name, fault="none", onset_s=0.0: (
+    monkeypatch.setattr(eval_cli, "simulator", lambda name, fault="none", onset_s=0.0, backend="auto": (
         ("simulator", name) if fault == "none" else ("simulator", name, fault, onset_s)))
     monkeypatch.setitem(sys.modules, "nest_mjx.evaluation.trials", fake)
     monkeypatch.setattr(nest_mjx.evaluation, "trials", fake, raising=False)
@@ -159,7 +160,8 @@ def test_paper_json_schema_and_efficacy(eval_cli, fake_trials, tmp_path: Path) -
     run = dict(doc["run"])
     commit, dirty = run.pop("commit"), run.pop("commit_dirty")
     assert run == {"controller": "pid", "weights": None, "weights_sha256": None, "sensors": "as-built", "fault": "none",
-                   "trials": "paper", "directions_deg": None, "seed": 0, "warmup_s": 5.0, "duration_s": 30.0}
+                   "trials": "paper", "directions_deg": None, "seed": 0, "warmup_s": 5.0, "duration_s": 30.0,
+                   "backend": "jax"}  # the default, auto, on this CPU
     assert commit == eval_cli.git_commit()[0] and dirty in (True, False, None)  # dirty: the tree may change meanwhile
     (call,) = fake_trials.calls
     assert call["warmup_s"] == 5.0 and call["scored_s"] == 30.0 and call["sim"] == ("simulator", "as-built")
@@ -199,7 +201,7 @@ def test_json_records_what_produced_it(eval_cli, fake_trials, tmp_path: Path, mo
         "controller": "sac", "weights": str(weights), "weights_sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
         "sensors": "no-offset", "fault": "none", "trials": 2, "directions_deg": [0.0, 360.0], "seed": 9,
         "warmup_s": 3.0,
-        "duration_s": 7.0, "commit": "0123abc", "commit_dirty": True,
+        "duration_s": 7.0, "backend": "jax", "commit": "0123abc", "commit_dirty": True,
     }
 
 
@@ -438,6 +440,7 @@ def test_the_faulty_simulator_is_the_healthy_one_with_its_fault(eval_cli) -> Non
 def test_sensor_suite_names_are_the_suites(eval_cli) -> None:
     assert SENSOR_SUITE_NAMES == tuple(SENSOR_SUITES)
     assert RESIDUAL_BASES == LINEAR_FORMS  # train.py --base's choices are the baselines with a linear form
+    assert BACKEND_NAMES == BACKEND_CHOICES  # --backend's choices before jax is imported
     assert eval_cli.simulator("no-offset").config.sensors == SENSOR_SUITES["no-offset"]
 
 
@@ -473,7 +476,7 @@ def fake_mission(monkeypatch: pytest.MonkeyPatch, fake_trials: types.ModuleType,
     fake.envs, fake.calls = [], []
     task = types.SimpleNamespace(version=1, record=lambda: {"version": 1, "timeout_s": 90.0})
 
-    def mission_env(stabiliser, sensors="as-built", degrade="none", warmup_s=40.0):
+    def mission_env(stabiliser, sensors="as-built", degrade="none", warmup_s=40.0, backend="auto"):
         fake.envs.append(dict(stabiliser=stabiliser, sensors=sensors, degrade=degrade, warmup_s=warmup_s))
         return types.SimpleNamespace(task=task, sim=None)
 

@@ -17,6 +17,7 @@ from nest_mjx.sim.low_level import LowLevelParams
 from nest_mjx.rotations import quat_from_rpy, rpy_from_quat
 from nest_mjx.sensors.suite import SensorSuite
 from nest_mjx.sim.nest_attitude import platform_rp_through_hull
+from nest_mjx.sim.config import resolve_backend
 from nest_mjx.sim.simulator import DIVERGED_SPEED, SimConfig, SimState, Simulator, locked_command
 from nest_mjx.evaluation.trajectory import trial_frame
 from nest_mjx.evaluation.trials import sea_states
@@ -258,8 +259,20 @@ def test_config_rejects_control_step_off_the_physics_grid() -> None:
 
 
 def test_config_rejects_an_unknown_backend() -> None:
-    with pytest.raises(ValueError, match="backend 'mjwarp' is not one of jax, warp"):
+    with pytest.raises(ValueError, match="backend 'mjwarp' is not one of auto, jax, warp"):
         SimConfig(backend="mjwarp")
+
+
+def test_auto_backend_is_jax_off_a_gpu() -> None:
+    """The default backend, "auto", names Warp only on a GPU: on this CPU it is JAX whether or not warp-lang is here."""
+    assert jax.default_backend() == "cpu"
+    assert SimConfig().backend == "auto" and resolve_backend("auto") == "jax"
+    assert resolve_backend("jax") == "jax"
+    if importlib.util.find_spec("warp") is None:
+        with pytest.raises(ValueError, match="needs warp-lang"):
+            resolve_backend("warp")
+    else:
+        assert resolve_backend("warp") == "warp"
 
 
 @pytest.mark.skipif(importlib.util.find_spec("warp") is None, reason="warp-lang not installed (mujoco-mjx[warp])")

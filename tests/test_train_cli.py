@@ -5,6 +5,7 @@ progress bar and learning curve."""
 from __future__ import annotations
 
 import csv
+import importlib.util
 import io
 import json
 import shutil
@@ -33,7 +34,7 @@ def _run(script: str, *args: str, cheap: bool = False, **env: str) -> subprocess
     "args",
     [["--sea", "stormy"], ["--envs", "0"], ["--steps", "-5"], ["--seed", "x"], ["--resume", "/nonexistent/run"],
      ["--envs", "256"], ["--agent", "lander", "--envs", "48"], ["--max-minutes", "0"], ["--sensors", "perfect"],
-     ["--checkpoint-every", "-1"],
+     ["--checkpoint-every", "-1"], ["--backend", "mjwarp"],
      ["--agent", "pilot"], ["--stabiliser", "weights/stabiliser.npz"], ["--agent", "lander", "--stabiliser", "README.md"],
      ["--agent", "lander", "--stabiliser", "/nonexistent/stabiliser.npz"], ["--agent", "lander", "--resume", "/nonexistent"]],
 )
@@ -42,6 +43,13 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("train.py: ") and "Traceback" not in proc.stderr
+
+
+@pytest.mark.skipif(importlib.util.find_spec("warp") is not None, reason="warp-lang is installed here")
+@pytest.mark.parametrize("script", ["train.py", "eval.py"])
+def test_the_warp_backend_without_warp_lang_is_one_line(script: str) -> None:
+    proc = _run(script, "--backend", "warp", *(["--controller", "locked"] if script == "eval.py" else []))
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "warp-lang" in proc.stderr
 
 
 TOY_ARGS = ["--agent", "stabiliser", "--sea", "calm", "--envs", "2", "--steps", "600",
@@ -86,6 +94,7 @@ def test_a_finished_run_is_not_overwritten(run_folder: Path) -> None:
 
 def test_the_sensor_suite_is_recorded_and_kept_on_resume(run_folder: Path) -> None:
     assert json.loads((run_folder / "config.json").read_text())["sensors"] == "as-built"
+    assert json.loads((run_folder / "config.json").read_text())["backend"] == "jax"  # the default "auto", resolved
     assert "sensors as-built" in (run_folder / "log.txt").read_text()
     proc = _run("train.py", "--resume", str(run_folder), "--sensors", "ideal")  # refused before anything runs
     assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "'as-built'" in proc.stderr
@@ -218,7 +227,7 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 
 
 @pytest.mark.parametrize("flag", [["--sea", "rough"], ["--seed", "1"], ["--envs", "4"], ["--steps", "800"],
-                                  ["--out", "runs/elsewhere"], ["--residual-scale", "0.1"]])
+                                  ["--out", "runs/elsewhere"], ["--residual-scale", "0.1"], ["--backend", "warp"]])
 def test_a_flag_that_resume_would_ignore_is_refused_and_nothing_written(run_folder: Path, flag: list[str]) -> None:
     before = _snapshot(run_folder)
     proc = _run("train.py", "--resume", str(run_folder), *flag)
@@ -232,7 +241,8 @@ def test_a_flag_that_repeats_the_recorded_setting_is_accepted(run_folder: Path, 
     import train
 
     parser = train._parser()
-    args = parser.parse_args(["--resume", str(run_folder), "--sea", "calm", "--seed", "0", "--out", str(run_folder)])
+    args = parser.parse_args(["--resume", str(run_folder), "--sea", "calm", "--seed", "0", "--out", str(run_folder),
+                              "--backend", "auto"])  # auto is JAX on this CPU, as recorded
     assert train._settings(args, parser) == (json.loads((run_folder / "config.json").read_text()), str(run_folder))
 
 

@@ -164,20 +164,22 @@ def mission_env(
     degrade: str = "none",
     warmup_s: float = WARMUP_S,
     task: LandingTask | None = None,
+    backend: str = "auto",
 ) -> NestLandingEnv:
     """The landing env of a mission: the stabiliser (a baseline's name or `(fn, params, memory)`), the simulator's
-    sensor suite (a `SENSOR_SUITES` name or the suite itself), the forced degradation, the trials' warm-up and
-    `task` (default `TASK`); by name, built once."""
+    sensor suite (a `SENSOR_SUITES` name or the suite itself), the forced degradation, the trials' warm-up, `task`
+    (default `TASK`) and the MJX backend (`SimConfig.backend`); by name, built once."""
     task = TASK if task is None else task
     if isinstance(stabiliser, str):
-        return _named_env(stabiliser, sensors, degrade, float(warmup_s), task)
-    return _env(stabiliser, sensors, degrade, warmup_s, task)
+        return _named_env(stabiliser, sensors, degrade, float(warmup_s), task, backend)
+    return _env(stabiliser, sensors, degrade, warmup_s, task, backend)
 
 
-def _env(stabiliser, sensors: str | SensorSuite, degrade: str, warmup_s: float, task: LandingTask) -> NestLandingEnv:
+def _env(stabiliser, sensors: str | SensorSuite, degrade: str, warmup_s: float, task: LandingTask,
+         backend: str) -> NestLandingEnv:
     suite = SENSOR_SUITES[sensors] if isinstance(sensors, str) else sensors
     return NestLandingEnv(stabiliser=stabiliser, task=task, suite=forced_suite(degrade),
-                          config=SimConfig(sensors=suite), warmup_s=warmup_s)
+                          config=SimConfig(sensors=suite, backend=backend), warmup_s=warmup_s)
 
 
 _named_env = functools.lru_cache(maxsize=8)(_env)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 from typing import Any, Protocol
 
 import jax
@@ -17,6 +18,20 @@ from waves import SeaState, WaveField, WaveGrid
 
 #: MJX implementations the simulator can step with (`SimConfig.backend`).
 BACKENDS = ("jax", "warp")
+#: What `SimConfig.backend` and the CLIs' `--backend` accept: an implementation, or "auto" (`resolve_backend`).
+BACKEND_CHOICES = ("auto", *BACKENDS)
+
+
+def resolve_backend(backend: str) -> str:
+    """The MJX implementation `backend` names: "auto" is Warp on an NVIDIA GPU where warp-lang is installed (3.1-3.5 x
+    faster `mjx.step` there, the same 1000-trial tables within 0.01 %: BENCHMARKS.md), JAX everywhere else. ValueError
+    where "warp" is asked for and warp-lang is not installed."""
+    installed = importlib.util.find_spec("warp") is not None
+    if backend == "warp" and not installed:
+        raise ValueError("backend 'warp' needs warp-lang: pip install 'mujoco-mjx[warp]'")
+    if backend != "auto":
+        return backend
+    return "warp" if installed and jax.default_backend() == "gpu" else "jax"
 
 
 class Payload(Protocol):
@@ -49,9 +64,10 @@ class SimConfig:
     of being hydrostatic under the local surface; see `HullForces.wrench`. Needs
     linear waves (grid choppiness 0). sensors: the IMU, attitude-filter and GPS models
     (`nest_mjx.sensors.suite.SensorSuite`); change them only to ask what the sensors cost.
-    backend: MJX's implementation of `mjx.step`, "jax" (any device; the default) or "warp"
-    (MuJoCo Warp kernels, `pip install 'mujoco-mjx[warp]'`; made for NVIDIA GPUs, and runs on
-    the CPU too, slowly); everything around the step (waves, hull wrench, sensors) stays JAX.
+    backend: MJX's implementation of `mjx.step`, "jax" (any device), "warp" (MuJoCo Warp
+    kernels, `pip install 'mujoco-mjx[warp]'`; made for NVIDIA GPUs, and runs on the CPU too,
+    slowly) or "auto" (the default: `resolve_backend`, Warp on a GPU where it is installed);
+    everything around the step (waves, hull wrench, sensors) stays JAX.
     """
 
     vessel: VesselConfig = VesselConfig()
@@ -63,11 +79,11 @@ class SimConfig:
     payload: Payload | None = None
     pressure_decay: bool = True
     sensors: SensorSuite = SensorSuite()
-    backend: str = "jax"
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise ValueError(f"backend {self.backend!r} is not one of {', '.join(BACKENDS)}")
+        if self.backend not in BACKEND_CHOICES:
+            raise ValueError(f"backend {self.backend!r} is not one of {', '.join(BACKEND_CHOICES)}")
         if self.pressure_decay and self.grid.choppiness > 0.0:
             raise ValueError("pressure_decay needs linear waves: set grid choppiness to 0 or pressure_decay=False")
         ratio = self.control_dt / self.vessel.timestep
@@ -80,4 +96,4 @@ class SimConfig:
         return round(self.control_dt / self.vessel.timestep)
 
 
-__all__ = ["BACKENDS", "Payload", "SimConfig"]
+__all__ = ["BACKENDS", "BACKEND_CHOICES", "Payload", "SimConfig", "resolve_backend"]

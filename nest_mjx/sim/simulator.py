@@ -29,7 +29,7 @@ from mujoco import mjx
 from nest_mjx.nest.leg_drivers import LegDriverState, init_leg_drivers, step_leg_drivers
 from nest_mjx.rotations import quat_from_rpy, tilt
 from nest_mjx.sensors.suite import Readings, SensorState, init_sensors, sense
-from nest_mjx.sim.config import Payload, SimConfig
+from nest_mjx.sim.config import Payload, SimConfig, resolve_backend
 from nest_mjx.sim.hull_forces import HullForces
 from nest_mjx.sim.layout import ModelLayout
 from nest_mjx.sim.nest_attitude import fuse_platform_attitude
@@ -72,8 +72,9 @@ class Simulator:
 
     def __init__(self, config: SimConfig = SimConfig()) -> None:
         self.config = config
+        self.backend = resolve_backend(config.backend)  # the implementation that steps (config's "auto" resolved)
         self.model = vessel_model(config.vessel, None if config.payload is None else config.payload.add_to)
-        self.mjx_model = mjx.put_model(self.model, impl=config.backend)  # MJX says in one line where warp-lang is missing
+        self.mjx_model = mjx.put_model(self.model, impl=self.backend)  # MJX says in one line where warp-lang is missing
         self.layout = ModelLayout(self.model)
         self.hull = HullForces(config, self.model, self.layout.hull_id)
 
@@ -91,7 +92,7 @@ class Simulator:
     def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
         """One env at its still-water design pose, at rest."""
         # Warp allocates its data from the host model (its contact and constraint buffers are sized there)
-        data = mjx.make_data(self.model if self.config.backend == "warp" else self.mjx_model, impl=self.config.backend)
+        data = mjx.make_data(self.model if self.backend == "warp" else self.mjx_model, impl=self.backend)
         k_sensors, k_payload, k_next = jax.random.split(key, 3)
         payload = self.config.payload
         return self._with_sensors(
