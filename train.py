@@ -578,7 +578,8 @@ def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace,
     what = (f"sensors {settings['sensors']}" if recipe.agent == "stabiliser"
             else f"on the stabiliser {settings['stabiliser']}, render suite {settings['suite']}")
     say(f"training the {recipe.agent} on {settings['sea']} seas, {what}: {config.num_envs} envs, "
-        f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']}; run folder {folder}")
+        f"{config.total_env_steps} transitions, {config.num_epochs} epochs, on {settings['device']} (MJX backend "
+        f"{settings.get('backend', 'jax')}); run folder {folder}")
     if (note := _learning_note(settings)) is not None:
         say(note)
     first_epoch = len(rows)

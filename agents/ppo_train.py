@@ -33,7 +33,7 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 from agents import normalizer
-from agents.loop import masked_sum, ratio, seeded_init
+from agents.loop import masked_sum, ratio, seeded_init, where_envs
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
 from agents.jax_policy import lander_action
@@ -233,9 +233,7 @@ def make_greedy_flight(env: Env, spec: LanderSpec, horizon: int) -> Callable[[di
     def fly(weights: dict, start: State) -> State:
         def one(state: State, _: None) -> tuple[State, None]:
             moved = jax.vmap(env.step)(state, lander_action(weights, state.obs, spec))
-            keep = state.done > 0
-            return jax.tree.map(lambda old, new: jnp.where(keep.reshape(keep.shape + (1,) * (new.ndim - 1)), old, new),
-                                state, moved), None
+            return where_envs(state.done > 0, state, moved), None
 
         return jax.lax.scan(one, start, None, length=horizon)[0]
 

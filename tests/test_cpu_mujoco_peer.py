@@ -197,7 +197,7 @@ def drops(sim: Simulator):
 
         def body(carry, _):
             data, drivers = carry
-            data, drivers, _ = sim._physics(data, drivers, None, targets, jnp.zeros(4), flat, calm)
+            data, drivers, _, _ = sim._physics(data, drivers, None, targets, jnp.zeros(4), flat, calm)
             return (data, drivers), data.qpos[2]
 
         return start.qpos, jax.lax.scan(body, (start, init_leg_drivers(cfg.vessel.nest)), None, length=steps)[1]

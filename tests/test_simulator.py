@@ -6,6 +6,8 @@ import dataclasses
 import importlib.util
 
 import jax
+import mujoco
+from mujoco import mjx
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -295,3 +297,48 @@ def test_the_warp_backend_steps_as_the_jax_one() -> None:
     np.testing.assert_allclose(finals[1], finals[0], atol=1e-5)
     np.testing.assert_allclose(frames[1].qpos, finals[0][1], atol=1e-5)
     np.testing.assert_allclose(frames[1].leg_lengths, frames[0].leg_lengths, atol=1e-5)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("warp") is None, reason="warp-lang not installed (mujoco-mjx[warp])")
+def test_warp_keeps_every_envs_contacts_or_flags_them() -> None:
+    """Under Warp one contact buffer serves the whole batch (`SimConfig.warp_max_envs`). Three UAVs with their four
+    feet 1 mm into their pads are pushed out of them as under JAX; with a buffer for two envs' contacts every env is
+    flagged `nonfinite` (contacts were lost), not stepped on silently."""
+    from nest_mjx.nest.mjcf import PAD_SITE
+    from nest_mjx.uav.layout import UavLayout
+    from nest_mjx.uav.payload import UavPayload
+
+    def pad_top(sim: Simulator, qpos) -> np.ndarray:
+        host = mujoco.MjData(sim.model)
+        host.qpos[:] = np.asarray(qpos)
+        mujoco.mj_kinematics(sim.model, host)
+        return host.site_xpos[sim.model.site(PAD_SITE).id].copy()
+
+    n = 3
+    sea = sea_states(np.full(n, 2.0), np.zeros(n), np.arange(n))
+    command = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), locked_command())
+    finals = {}
+    for backend, max_envs in (("jax", n), ("warp", n), ("warp", n - 1)):
+        sim = Simulator(SimConfig(payload=UavPayload(), backend=backend, warp_max_envs=max_envs))
+        layout = UavLayout(sim.model, UavPayload().config.quad)
+        state = jax.jit(sim.reset)(jax.random.PRNGKey(0), sea)
+        quad = UavPayload().config.quad
+        stand = quad.foot_radius - quad.foot_z - 0.001  # the UAV's origin over the pad top, feet 1 mm into it
+        tops = np.stack([pad_top(sim, q) for q in np.asarray(state.data.qpos)])
+        data = jax.vmap(lambda d, top: layout.place(d, top + jnp.array([0.0, 0.0, stand]), jnp.zeros(())))(
+            state.data, jnp.asarray(tops, jnp.float32))
+        if backend == "jax":  # the start: each env's four feet in the pad
+            dist = jax.vmap(lambda d: mjx.forward(sim.mjx_model, d)._impl.contact.dist)(data)
+            assert np.all(np.sum(np.asarray(dist) < 0, axis=1) == 4)
+        state = state._replace(data=data, payload=state.payload._replace(parked=jnp.zeros(n, bool)))
+        run = jax.jit(lambda s: jax.lax.scan(lambda s, _: (sim.step(s, command), s.nonfinite), s, None, length=5))
+        final, flags = run(state)
+        qpos = np.asarray(final.data.qpos)
+        finals[backend, max_envs] = (qpos[:, layout.qpos + 2] - [pad_top(sim, q)[2] for q in qpos], np.asarray(flags))
+    stood, flags = finals["jax", n]
+    assert not flags.any() and np.all(stood > stand)  # pushed out of the pad, not through it
+    np.testing.assert_allclose(finals["warp", n][0], stood, atol=1e-3)  # measured: 0.2 mm apart, of a 20 mm push
+    assert not finals["warp", n][1].any()
+    lost, flags = finals["warp", n - 1]
+    assert flags[1].all()  # every env flagged by the first step, which found the buffer full
+    assert np.abs(lost - stood).max() > 0.002  # rightly: the env that lost its contacts moved 4.5 mm off (measured)

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 from brax.envs.base import State, Wrapper
 
+from agents.loop import where_envs
 from nest_mjx.uav.outcome import LandingOutcome
 
 
@@ -42,7 +43,7 @@ class FreshSeaAutoReset(Wrapper):
             fresh = self.env.reset(keys)
             fresh.info["last_obs"] = state.info["last_obs"]
             carried = {"last_obs": state.info["last_obs"], "truncation": state.info["truncation"], "nonfinite": state.info["nonfinite"]}
-            merged = _pick(state.done > 0, fresh.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
+            merged = where_envs(state.done > 0, fresh.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
             merged.info.update(carried)
             return merged
 
@@ -92,16 +93,11 @@ class LandingAutoReset(Wrapper):
             keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
             new = jax.vmap(self.env.relaunch)(state, keys)
             broken = state.info["nonfinite"]
-            new = jax.lax.cond(jnp.any(broken), lambda: _pick(broken, jax.vmap(self.env.reset)(keys), new), lambda: new)
-            return _pick(state.done > 0, new.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
+            new = jax.lax.cond(jnp.any(broken), lambda: where_envs(broken, jax.vmap(self.env.reset)(keys), new), lambda: new)
+            return where_envs(state.done > 0, new.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
 
         state = jax.lax.cond(jnp.any(state.done > 0), restart, lambda s: s, state)
         return state.replace(info=state.info | {"ended": ended})
-
-
-def _pick(where: jax.Array, new: State, old: State) -> State:
-    """Per env (leading axis): `new` where `where`, else `old`."""
-    return jax.tree.map(lambda a, b: jnp.where(where.reshape(where.shape + (1,) * (b.ndim - 1)), a, b), new, old)
 
 
 __all__ = ["ENDED_KEYS", "FreshSeaAutoReset", "LandingAutoReset", "StaggeredEpisodes"]

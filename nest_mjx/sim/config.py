@@ -68,6 +68,10 @@ class SimConfig:
     kernels, `pip install 'mujoco-mjx[warp]'`; made for NVIDIA GPUs, and runs on the CPU too,
     slowly) or "auto" (the default: `resolve_backend`, Warp on a GPU where it is installed);
     everything around the step (waves, hull wrench, sensors) stays JAX.
+    warp_max_envs: under Warp, the most envs one batched step holds contacts for. Warp's contact
+    buffer is one for the whole batch (`mjx.make_data`'s naconmax), sized here to this many envs
+    times the contacts one env can make (the JAX backend's count: 4 for the UAV's feet, none
+    for the vessel and Nest alone); a step that finds it full flags every env `nonfinite`.
     """
 
     vessel: VesselConfig = VesselConfig()
@@ -80,6 +84,7 @@ class SimConfig:
     pressure_decay: bool = True
     sensors: SensorSuite = SensorSuite()
     backend: str = "auto"
+    warp_max_envs: int = 16384
 
     def __post_init__(self) -> None:
         if self.backend not in BACKEND_CHOICES:

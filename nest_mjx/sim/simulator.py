@@ -13,7 +13,8 @@ One control step (default 50 Hz) of every env, as `Simulator.step_one` reads:
   4. the sensors sample once and the filters update.
 A step whose physics went non-finite, or finite but past `DIVERGED_SPEED` in any degree
 of freedom (a blow-up that has not yet overflowed float32: no body of the model moves so
-fast), is flagged `nonfinite`: the env must reset, and its step is never learnt from.
+fast), or (under Warp) lost contacts to a full contact buffer, is flagged `nonfinite`: the
+env must reset, and its step is never learnt from.
 Everything is a pure function of `SimState`; `Simulator.reset` and `Simulator.step`
 take and return batched states (leading env axis) and are jit-compatible.
 """
@@ -75,6 +76,9 @@ class Simulator:
         self.backend = resolve_backend(config.backend)  # the implementation that steps (config's "auto" resolved)
         self.model = vessel_model(config.vessel, None if config.payload is None else config.payload.add_to)
         self.mjx_model = mjx.put_model(self.model, impl=self.backend)  # MJX says in one line where warp-lang is missing
+        # Warp's contact buffer serves the whole batch: as many contacts per env as JAX allocates, for warp_max_envs
+        per_env = mjx.make_data(self.model, impl="jax")._impl.contact.dist.shape[0]
+        self.warp_contacts = per_env * config.warp_max_envs if self.backend == "warp" and per_env else None
         self.layout = ModelLayout(self.model)
         self.hull = HullForces(config, self.model, self.layout.hull_id)
 
@@ -92,7 +96,8 @@ class Simulator:
     def reset_one(self, key: jax.Array, spectrum: WaveSpectrum, sea: SeaState) -> SimState:
         """One env at its still-water design pose, at rest."""
         # Warp allocates its data from the host model (its contact and constraint buffers are sized there)
-        data = mjx.make_data(self.model if self.backend == "warp" else self.mjx_model, impl=self.backend)
+        warp = {"naconmax": self.warp_contacts} if self.warp_contacts else {}
+        data = mjx.make_data(self.model if self.backend == "warp" else self.mjx_model, impl=self.backend, **warp)
         k_sensors, k_payload, k_next = jax.random.split(key, 3)
         payload = self.config.payload
         return self._with_sensors(
@@ -150,12 +155,13 @@ class Simulator:
             state.setpoint, state.hold, command, state.readings, cfg.control_dt, cfg.vessel, cfg.low_level
         )
         heads = self.hull.wave_heads(jax.tree.map(lambda x: x[None], state.spectrum), state.time + 0.5 * cfg.control_dt)
-        data, drivers, payload = self._physics(state.data, state.drivers, state.payload, leg_targets, thrust, heads, state.sea)
+        data, drivers, payload, full = self._physics(state.data, state.drivers, state.payload, leg_targets, thrust, heads,
+                                                     state.sea)
         key, k_sense = jax.random.split(state.key)
         sensors, readings = sense(
             state.sensors, k_sense, self.layout.hull_motion(data), self.layout.plate_motion(data), cfg.control_dt, cfg.sensors
         )
-        healthy = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.abs(data.qvel) < DIVERGED_SPEED)  # NaN fails it too
+        healthy = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.abs(data.qvel) < DIVERGED_SPEED) & ~full  # NaN fails too
         return state._replace(
             data=data,
             time=wrap_time(state.time + cfg.control_dt, cfg.grid),
@@ -178,11 +184,12 @@ class Simulator:
         thrust: jax.Array,
         heads: WaveField,
         sea: SeaState,
-    ) -> tuple[mjx.Data, LegDriverState, Any]:
-        """`substeps` physics steps with the surface held: leg drivers, hull wrench, payload, `mjx.step`."""
+    ) -> tuple[mjx.Data, LegDriverState, Any, jax.Array]:
+        """`substeps` physics steps with the surface held: leg drivers, hull wrench, payload, `mjx.step`; and whether
+        any of them found Warp's contact buffer full (contacts lost: `SimConfig.warp_max_envs`)."""
         cfg = self.config
 
-        def substep(carry: tuple[mjx.Data, LegDriverState, Any], _: None) -> tuple[tuple[mjx.Data, LegDriverState, Any], None]:
+        def substep(carry: tuple[mjx.Data, LegDriverState, Any], _: None) -> tuple[tuple[mjx.Data, LegDriverState, Any], jax.Array]:
             data, drivers, payload = carry
             drivers, legs = step_leg_drivers(drivers, leg_targets, cfg.vessel.timestep, cfg.vessel.nest)
             wrench = self.hull.wrench(self.layout.hull_motion(data), heads, sea)
@@ -190,11 +197,15 @@ class Simulator:
             if cfg.payload is not None:
                 payload, extra = cfg.payload.substep(payload, self.model, data, heads, sea, cfg.vessel.timestep)
                 xfrc = xfrc + extra
-            data = data.replace(ctrl=jnp.concatenate([thrust, legs]), xfrc_applied=xfrc)
-            return (mjx.step(self.mjx_model, data), drivers, payload), None
+            data = mjx.step(self.mjx_model, data.replace(ctrl=jnp.concatenate([thrust, legs]), xfrc_applied=xfrc))
+            # MuJoCo Warp counts every candidate pair its broadphase found, kept or not, and the contacts it kept (its
+            # private Data, the only place that says); measured on the CPU: 3 envs' 12 contacts in a buffer of 8, 12 and 8
+            full = (jnp.maximum(data._impl.ncollision[0], data._impl.nacon[0]) > self.warp_contacts if self.warp_contacts
+                    else jnp.zeros((), bool))
+            return (data, drivers, payload), full
 
-        (data, drivers, payload), _ = jax.lax.scan(substep, (data, drivers, payload), None, length=cfg.substeps)
-        return data, drivers, payload
+        (data, drivers, payload), full = jax.lax.scan(substep, (data, drivers, payload), None, length=cfg.substeps)
+        return data, drivers, payload, jnp.any(full)
 
     # --- batched API ----------------------------------------------------------------
     def reset(self, key: jax.Array, sea: SeaState) -> SimState:
