@@ -189,7 +189,9 @@ class Simulator:
         any of them found Warp's contact buffer full (contacts lost: `SimConfig.warp_max_envs`)."""
         cfg = self.config
 
-        def substep(carry: tuple[mjx.Data, LegDriverState, Any], _: None) -> tuple[tuple[mjx.Data, LegDriverState, Any], jax.Array]:
+        Carry = tuple[mjx.Data, LegDriverState, Any]
+
+        def substep(carry: Carry, _: None) -> tuple[Carry, jax.Array]:
             data, drivers, payload = carry
             drivers, legs = step_leg_drivers(drivers, leg_targets, cfg.vessel.timestep, cfg.vessel.nest)
             wrench = self.hull.wrench(self.layout.hull_motion(data), heads, sea)
