@@ -75,7 +75,7 @@ def main() -> None:
     for name, row in paired(a, b).items():
         print(f"{name:8s}  A - B {row['mean_deg']:+.4f} +- {row['ci95_deg']:.4f} deg  A lower in {row['a_lower_pct']:.1f} % "
               f"of {row['trials']} trials")
-    if all("landed" in t for t in a + b):
+    if all(t.get("landed") is not None for t in a + b):  # missions (a stabiliser-only record holds landed: None)
         for name, row in paired_landings(a, b).items():
             print(f"{name:8s}  landed by both {row['both']}, A only {row['a_only']}, B only {row['b_only']}, "
                   f"neither {row['neither']}  (McNemar exact p = {row['p_value']:.2g})")

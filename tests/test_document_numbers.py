@@ -12,6 +12,7 @@ Each quoted number is parsed out of the text and compared at the precision it is
 from __future__ import annotations
 
 import functools
+import csv
 import gzip
 import json
 import re
@@ -36,6 +37,7 @@ from nest_mjx.uav.task import LandingTask  # noqa: E402
 CALIBRATION = ROOT / "bench" / "results" / "calibration" / "deck.json"
 HULL_RECORD = ROOT / "bench" / "results" / "hull-reference" / "cpu.json"
 NUMBER = r"([-+]?\d+(?:\.\d+)?)"
+COUNT = r"(\d{1,3}(?:,\d{3})+|\d+)"  # a whole number, thousands with commas
 PRESETS = ("calm", "moderate", "rough")
 
 
@@ -59,7 +61,7 @@ def _agrees(printed: str, value: float) -> bool:
 
 
 def _check(relative: str, pattern: str, values: list[float]) -> None:
-    printed = _quoted(relative, pattern)
+    printed = [p.replace(",", "") for p in _quoted(relative, pattern)]
     assert len(printed) == len(values)
     bad = [(p, round(v, 4)) for p, v in zip(printed, values) if not _agrees(p, v)]
     assert not bad, f"{relative}: printed vs computed {bad} (pattern {pattern!r})"
@@ -312,6 +314,9 @@ def test_the_parser_refuses_a_drifted_number() -> None:
 
 #: BENCHMARKS.md's Stabiliser II table of the tuned baselines: (trials, controller label) -> the eval.py --json record.
 STABILISER_ROWS = {
+    **{("1000 per sea state, after the heave fix", label): f"h200-trials1000-heave-fix/trials1000_{c}.json.gz"
+       for c, label in (("pid_ff", "pid_ff"), ("pid", "pid"), ("feedforward", "feedforward"),
+                        ("sac", "sac, shipped `weights/stabiliser.npz`"))},
     **{("1000 per sea state", c): f"h200-trials1000-tuned/trials1000_{c}.json.gz" for c in ("pid_ff", "pid", "feedforward")},
     ("1000 per sea state", "sac, 3-minute retrain learning from 40 s on (not shipped)"):
         "h100-stabiliser-learnafter-3min/trials1000_sac.json.gz",
@@ -372,6 +377,26 @@ def test_the_learned_landers_row_is_its_record(label: str) -> None:
     values = [seas[s]["success"]["landed"] for s in PRESETS]
     values += [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
     _check("BENCHMARKS.md", pattern, values)
+
+
+def test_the_heave_fix_comparisons_are_their_records(load_script) -> None:
+    """BENCHMARKS.md's paired differences after the heave fix: pid_ff against its record before it, the shipped SAC
+    against pid_ff on the same seeds (`bench/paired_trials.py`), and the two controllers' rough quadrants."""
+    paired = load_script("bench/paired_trials.py", "paired_trials_for_the_heave_fix")
+    records = ROOT / "bench/results"
+    new, old = (records / "h200-trials1000-heave-fix/trials1000_pid_ff.json.gz",
+                records / "h200-trials1000-tuned/trials1000_pid_ff.json.gz")
+    sac = records / "h200-trials1000-heave-fix/trials1000_sac.json.gz"
+    cells = r" / ".join([rf"{NUMBER} \+- {NUMBER}"] * 3)
+    for label, (a, b) in (("pid_ff's Nest tilt moved by", (new, old)), ("against pid_ff on the same seeds:", (sac, new))):
+        rows = paired.paired(paired.load(a), paired.load(b))
+        _check("BENCHMARKS.md", rf"{re.escape(label)} \*\*{cells} deg\*\*",
+               [x for s in PRESETS for x in (rows[s]["mean_deg"], rows[s]["ci95_deg"])])
+    quads = {c: _eval_record(f"h200-trials1000-heave-fix/trials1000_{c}.json.gz")["summary"]["quadrants"]["rough"]
+             for c in ("sac", "pid_ff")}
+    quad = r" / ".join([NUMBER] * 4)
+    _check("BENCHMARKS.md", rf"worse in every rough quadrant \({quad} against {quad} deg\)",
+           [q["mean_nest_tilt_deg"]["mean"] for c in ("sac", "pid_ff") for q in quads[c].values()])
 
 
 def test_readme_quotes_the_tuned_baselines_records() -> None:
@@ -458,7 +483,7 @@ def test_the_warp_backend_figures_are_their_records() -> None:
            [wide["wrench_ms_per_control_step"], 100 * wide["wrench_ms_per_control_step"] / wide["control_step_ms"]])
     _check("README.md", rf"the simulator runs {NUMBER} M physics steps per second at 16384 envs \(3.2 M on one H200\), "
            rf"and {NUMBER} M under MJX's Warp backend", [rate["jax", 16384], rate["warp", 16384]])
-    _check("README.md", rf"On one H100 it steps {NUMBER} x as many physics steps per second at 16384 envs",
+    _check("README.md", rf"On one H100 Warp steps {NUMBER} x as many physics steps per second at 16384 envs",
            [rate["warp", 16384] / rate["jax", 16384]])
     table = json.loads((folder / "backend_table.json").read_text())
     worst = max(abs(r[f"{k}_rel"]) for r in table["rows"] for k in ("mean_nest_tilt_deg", "mean_deck_tilt_deg"))
@@ -468,6 +493,48 @@ def test_the_warp_backend_figures_are_their_records() -> None:
     times = re.findall(r"pid_ff (jax|warp): ([\d.]+) s with compile", (folder / "backend_table_output.txt").read_text())
     _check("BENCHMARKS.md", rf"the 3000 trials in {NUMBER} s under Warp against {NUMBER} s under JAX",
            [float(dict(times)["warp"]), float(dict(times)["jax"])])
+
+
+def test_the_warp_training_and_landing_figures_are_their_records() -> None:
+    """BENCHMARKS.md's and README's training pair (the first epoch at each efficacy, the steady rates) and landing
+    rates under both backends, from their records."""
+    folder = ROOT / "bench/results/h100-warp-training"
+    runs = {b: list(csv.DictReader((folder / f"train_{b}" / "metrics.csv").open())) for b in ("jax", "warp")}
+    assert all(json.loads((folder / f"train_{b}" / "config.json").read_text())["backend"] == b for b in runs)
+
+    def first(rows: list[dict], level: float) -> dict:
+        return next(r for r in rows if float(r["efficacy_pct"]) >= level)  # NaN compares False
+
+    levels = (85.0, 88.0, 89.5)
+    steps = [[int(first(rows, lv)["env_steps"]) for lv in levels] for rows in runs.values()]
+    assert steps[0] == steps[1]  # the same curve: the same transitions reach each level
+    rate = {b: float(np.median([float(r["steps_per_s"]) for r in rows[len(rows) // 2:]])) / 1e3 for b, rows in runs.items()}
+    _check("BENCHMARKS.md", rf"89.5 % training efficacy at the same {NUMBER} M / {NUMBER} M / {NUMBER} M transitions",
+           [v / 1e6 for v in steps[0]])
+    _check("BENCHMARKS.md", rf"under Warp in {NUMBER} / {NUMBER} / {NUMBER} s, under JAX in {NUMBER} / {NUMBER} / {NUMBER} s",
+           [float(first(runs[b], lv)["wall_s"]) for b in ("warp", "jax") for lv in levels])
+    _check("BENCHMARKS.md", rf"{NUMBER} k against {NUMBER} k transitions per second \({NUMBER} x\)",
+           [rate["warp"], rate["jax"], rate["warp"] / rate["jax"]])
+    best = [max(float(r["efficacy_pct"]) for r in rows if r["efficacy_pct"] != "nan") for rows in runs.values()]
+    assert max(best) < 90.0
+    _check("BENCHMARKS.md", rf"\(best epochs {NUMBER} % both\)", [best[0]])
+    assert _agrees(_quoted("BENCHMARKS.md", rf"\(best epochs {NUMBER} % both\)")[0], best[1])
+    _check("README.md", rf"trains the stabiliser at {NUMBER} k transitions per second under Warp, {NUMBER} k under JAX",
+           [rate["warp"], rate["jax"]])
+    _check("README.md", rf"trains the stabiliser {NUMBER} x as fast along the same learning curve", [rate["warp"] / rate["jax"]])
+    landing = {r["backend"]: r for r in json.loads((ROOT / "bench/results/h200-landing-bench-backends/landing_bench.json")
+                                                   .read_text())["rows"]}
+    warp, jax_row = landing["warp"], landing["jax"]
+    _check("BENCHMARKS.md", rf"\*\*{COUNT} decisions/s under Warp against {COUNT} under JAX\*\* \({NUMBER} x; {NUMBER} "
+           rf"against {NUMBER} ms a decision; physics {NUMBER} against {NUMBER} % of it\)",
+           [warp["decisions_per_s"], jax_row["decisions_per_s"], warp["decisions_per_s"] / jax_row["decisions_per_s"],
+            warp["step_ms"], jax_row["step_ms"], 100 * warp["physics_share"], 100 * jax_row["physics_share"]])
+    _check("README.md", rf"steps the landing env {NUMBER} x as fast at 1024 envs",
+           [warp["decisions_per_s"] / jax_row["decisions_per_s"]])
+    (fixed,) = json.loads((ROOT / "bench/results/h100-landing-bench-warp/landing_bench.json").read_text())["rows"]
+    assert fixed["backend"] == "warp" and fixed["batch"] == 1024
+    _check("BENCHMARKS.md", rf"With it, on the H100 of the training pair: {COUNT} decisions/s at 1024 envs",
+           [fixed["decisions_per_s"]])
 
 
 def test_the_gpu_guidance_grid_table_is_its_records() -> None:
