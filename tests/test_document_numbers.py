@@ -537,6 +537,20 @@ def test_the_warp_training_and_landing_figures_are_their_records() -> None:
            [fixed["decisions_per_s"]])
 
 
+def test_the_missions_under_both_backends_are_their_records() -> None:
+    """BENCHMARKS.md's three CPU missions under JAX and Warp: the same outcomes and times, the largest differences."""
+    folder = ROOT / "bench/results/cpu-warp-missions"
+    jax_run, warp_run = (json.loads((folder / f"missions_{b}.json").read_text()) for b in ("jax", "warp"))
+    assert (jax_run["run"]["backend"], warp_run["run"]["backend"]) == ("jax", "warp")
+    pairs = list(zip(jax_run["trials"], warp_run["trials"], strict=True))
+    assert all(a["outcome"] == b["outcome"] == "landed" and a["time_s"] == b["time_s"] for a, b in pairs)
+    triple = r" / ".join([NUMBER] * 3)
+    _check("BENCHMARKS.md", rf"all {len(pairs)} trials land under both at the same decision \({triple} s\), centre "
+           rf"distances within {NUMBER} mm and mean Nest tilts within {NUMBER} deg",
+           [a["time_s"] for a, _ in pairs] + [1e3 * max(abs(a["center_distance_m"] - b["center_distance_m"]) for a, b in pairs),
+                                               max(abs(a["mean_nest_tilt_deg"] - b["mean_nest_tilt_deg"]) for a, b in pairs)])
+
+
 def test_the_gpu_guidance_grid_table_is_its_records() -> None:
     """BENCHMARKS.md's 1000-trial H100 grid of FAST_BEYOND, from bench/guidance_grid.py's two records (each call's
     paired column against its own flight of the shipped value), the best value, and the two flights of 0.5 disagreeing."""
