@@ -5,7 +5,7 @@
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
-#           decks degrade brax suite extreme notebooks warpinstall warpsim backendtrain guidancegrid
+#           decks degrade brax suite extreme notebooks warpinstall warpsim backendtrain guidancegrid cpupeer
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -121,6 +121,15 @@ for stage in $stages; do
             step 60 warp_install bash bench/warp_wheel.sh install
             step 560 sim_bench_warp python3 bench/sim_bench.py --batches ${WARP_BATCHES:-4096 16384} --steps 25 \
                 --backends jax warp --json "$out/sim_bench_warp.json" ;;
+        cpupeer)  # issue 16: MuJoCo's C engine on the host's cores beside ours on its GPU at PEER_BATCHES; numba and
+            # llvmlite come in pieces: here `WARP_PIECES=.peer bash bench/warp_wheel.sh pieces NUMBA.whl LLVMLITE.whl`
+            # (prints each call's carry), there every call first `WARP_PIECES=.peer WARP_STASH=/tmp/peer bash
+            # bench/warp_wheel.sh stash`
+            step 60 peer_install env WARP_PIECES=.peer WARP_STASH=/tmp/peer bash bench/warp_wheel.sh install
+            step 200 sim_bench_peer python3 bench/sim_bench.py --batches ${PEER_BATCHES:-1 16 64 256 1024 4096} \
+                --steps 25 --json "$out/sim_bench_peer.json"
+            step 500 cpu_mujoco_peer python3 bench/cpu_mujoco_peer.py --batches ${PEER_BATCHES:-1 16 64 256 1024 4096} \
+                --seconds 5 --ours "$out/sim_bench_peer.json" --json "$out/cpu_mujoco_peer.json" ;;
         extreme)  # issue 17: one simulated hour per condition and controller, all 48 trials in one scan
             step 560 extreme python3 bench/extreme_seas.py --seconds 3600 --weights "$policy" --json "$out/extreme_seas.json" ;;
         *) echo "unknown stage $stage" | tee -a "$log" ;;

@@ -4,9 +4,10 @@
 # and packed again with xz (about 100 MB), then cut into pieces that ride along on calls to one warm machine (its
 # copy of the repository keeps ignored files between calls, so .whl need travel only with the first); there each
 # call stashes what came in /tmp/warp, and the last one joins, checks and unpacks them into /tmp/site.
-#   here:  bash bench/warp_wheel.sh pieces [WHEEL]   # downloads warp-lang==$WARP_VERSION (default 1.20.0, what
-#          #   mujoco-mjx[warp] pins) unless given WHEEL; writes .warp/NAME.tar.xz.part-KK and .warp/NAME.sha256 and
-#          #   prints a carry list per call (~3 minutes of xz on 2 cores)
+#   here:  bash bench/warp_wheel.sh pieces [WHEEL...]   # downloads warp-lang==$WARP_VERSION (default 1.20.0, what
+#          #   mujoco-mjx[warp] pins) unless given wheels (several: one archive, e.g. numba and llvmlite for the CPU
+#          #   MuJoCo peer, with WARP_PIECES=.peer WARP_STASH=/tmp/peer on both sides); writes .warp/NAME.tar.xz.part-KK
+#          #   and .warp/NAME.sha256 and prints a carry list per call (~3 minutes of xz on 2 cores)
 #   there: bash bench/warp_wheel.sh stash            # first in every call that carries pieces: copies them to /tmp/warp
 #   there: bash bench/warp_wheel.sh join             # prints the joined archive's path once every piece has come and
 #          #   its SHA-256 matches; else says which pieces are missing, exit 1
@@ -26,24 +27,28 @@ die() { echo "warp_wheel.sh: $*" >&2; exit 1; }
 
 pieces() {
     mkdir -p "$pieces_dir"
-    if [ "$pieces_dir" = .warp ] && [ -d .git ]; then grep -qx '/.warp/' .git/info/exclude 2>/dev/null || echo '/.warp/' >> .git/info/exclude; fi
+    case "$pieces_dir" in  # a folder of the repository stays out of git (untracked files would travel on every call)
+        /* | */*) ;;
+        *) if [ -d .git ]; then grep -qx "/$pieces_dir/" .git/info/exclude 2>/dev/null || echo "/$pieces_dir/" >> .git/info/exclude; fi ;;
+    esac
     rm -f "$pieces_dir"/*
-    local wheel name count unpacked
+    local wheel wheels name count unpacked
     if [ $# -ge 1 ]; then
-        [ -f "$1" ] || die "no wheel at $1"
-        wheel=$1
+        for wheel in "$@"; do [ -f "$wheel" ] || die "no wheel at $wheel"; done
+        wheels=("$@")
     else
         python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
             --platform manylinux_2_28_x86_64 --platform manylinux2014_x86_64 -d "$pieces_dir" "warp-lang==$version"
-        wheel=$(ls "$pieces_dir"/*.whl)
+        wheels=("$(ls "$pieces_dir"/*.whl)")
     fi
-    name=$(basename "$wheel" .whl)
+    name=$(basename "${wheels[0]}" .whl)
+    [ ${#wheels[@]} -eq 1 ] || name="$name+$((${#wheels[@]} - 1))"  # several wheels: one archive, named for the first
     unpacked=$(mktemp -d)
-    python3 -m zipfile -e "$wheel" "$unpacked"
+    for wheel in "${wheels[@]}"; do python3 -m zipfile -e "$wheel" "$unpacked"; done
     rm -rf "$unpacked"/*/examples  # warp/examples: demos and assets (5 MB) that MJX never imports
     tar -C "$unpacked" -cf - . | xz -9 -T0 > "$pieces_dir/$name.tar.xz"
     rm -rf "$unpacked"
-    [ "$wheel" = "$pieces_dir/$name.whl" ] && rm "$wheel"
+    [ $# -ge 1 ] || rm "${wheels[0]}"  # the download
     split -b "$piece_bytes" -d -a 2 "$pieces_dir/$name.tar.xz" "$pieces_dir/$name.tar.xz.part-"
     count=$(ls "$pieces_dir/$name".tar.xz.part-* | wc -l)
     echo "$(sha256sum "$pieces_dir/$name.tar.xz" | cut -d' ' -f1) $count" > "$pieces_dir/$name.sha256"
@@ -93,5 +98,5 @@ case "${1:-}" in
     join) join ;;
     install) archive=$(join) && mkdir -p "$site" && tar -C "$site" -xJf "$archive" \
         && echo "unpacked $(basename "$archive") into $site" ;;
-    *) die "usage: bash bench/warp_wheel.sh pieces [WHEEL] | stash | join | install" ;;
+    *) die "usage: bash bench/warp_wheel.sh pieces [WHEEL...] | stash | join | install" ;;
 esac

@@ -45,3 +45,18 @@ def test_pieces_join_and_unpack_into_the_site_and_a_missing_piece_is_named(tmp_p
     missing = _run("join", tmp_path)
     assert missing.returncode == 1 and missing.stderr.strip().endswith(
         "pieces missing: 2 of 4 (carry them; a machine that was given back keeps none)")
+
+
+def test_several_wheels_travel_as_one_archive(tmp_path: Path) -> None:
+    """numba and llvmlite for the CPU MuJoCo peer: every wheel given lands in the site from one set of pieces."""
+    wheels = []
+    for name in ("alpha", "beta"):
+        wheels.append(tmp_path / f"{name}-1.0-py3-none-any.whl")
+        with zipfile.ZipFile(wheels[-1], "w") as z:
+            z.writestr(f"{name}/__init__.py", f"NAME = {name!r}\n")
+    made = _run("pieces " + " ".join(map(str, wheels)), tmp_path)
+    assert made.returncode == 0, made.stderr
+    assert [p.name for p in (tmp_path / "pieces").glob("*.sha256")] == ["alpha-1.0-py3-none-any+1.sha256"]
+    assert _run("install", tmp_path).returncode == 0
+    assert [(tmp_path / "site" / n / "__init__.py").read_text() for n in ("alpha", "beta")] == ["NAME = 'alpha'\n",
+                                                                                             "NAME = 'beta'\n"]
