@@ -1,4 +1,4 @@
-"""What the training loops and batched envs share: per-epoch statistics, the seeded init, per-env selection."""
+"""What the training loops share: per-epoch statistics and the seeded init."""
 
 from collections.abc import Callable
 from typing import Any
@@ -17,20 +17,6 @@ def masked_sum(x: Array, mask: Array) -> Array:
 def ratio(num: Array, den: Array) -> Array:
     """num / den, NaN where den is 0 (no data this epoch)."""
     return jnp.where(den > 0, num / jnp.maximum(den, 1), jnp.nan)
-
-
-def where_envs(where: Array, new: Any, old: Any) -> Any:
-    """Per env (the leading axis of `where`, (B,)): `new` where `where`, else `old`, leaf by leaf. A leaf without that
-    axis is shared by the whole batch and kept from `old`: MuJoCo Warp's contact buffer, which every env of a
-    batched step fills together (and the next step refills)."""
-    n = where.shape[0]
-
-    def pick(a: Array, b: Array) -> Array:
-        if b.ndim == 0 or b.shape[0] != n:
-            return b
-        return jnp.where(where.reshape(where.shape + (1,) * (b.ndim - 1)), a, b)
-
-    return jax.tree.map(pick, new, old)
 
 
 def seeded_init(init: Callable[[Array], Any], seed: int) -> Callable[..., Any]:

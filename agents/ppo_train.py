@@ -33,7 +33,7 @@ import jax.numpy as jnp
 from brax.envs.base import Env, State
 
 from agents import normalizer
-from agents.loop import masked_sum, ratio, seeded_init, where_envs
+from agents.loop import masked_sum, ratio, seeded_init
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
 from agents.jax_policy import lander_action
@@ -225,15 +225,14 @@ def lander_weights(ls: LoopState) -> dict[str, Array]:
 
 
 def make_greedy_flight(env: Env, spec: LanderSpec, horizon: int) -> Callable[[dict, State], State]:
-    """A jitted flight of a lander's weights, greedy, for `horizon` decisions from the batched `start` (the single env's
-    states, vmapped: `jax.vmap(env.reset)(keys)`, or a trainer's `start_states`): the final batched state, a decided
-    env kept as it ended."""
+    """A jitted flight of a lander's weights, greedy, for `horizon` decisions of the batched `env` from its batched
+    `start` states (`env.reset(keys)`, or a trainer's `start_states`): the final batched state. Wrapped in
+    `nest_mjx.envs.autoreset.HoldDecided`, a decided env is kept as it ended."""
 
     @jax.jit
     def fly(weights: dict, start: State) -> State:
         def one(state: State, _: None) -> tuple[State, None]:
-            moved = jax.vmap(env.step)(state, lander_action(weights, state.obs, spec))
-            return where_envs(state.done > 0, state, moved), None
+            return env.step(state, lander_action(weights, state.obs, spec)), None
 
         return jax.lax.scan(one, start, None, length=horizon)[0]
 

@@ -26,6 +26,7 @@ from agents.inference import load_lander  # noqa: E402
 from agents.normalizer import normalizer_init  # noqa: E402
 from agents.ppo_train import make_greedy_flight  # noqa: E402
 from nest_mjx.control.landers import ACTIONS  # noqa: E402
+from nest_mjx.envs.autoreset import HoldDecided  # noqa: E402
 from nest_mjx.envs.landing import NestLandingEnv  # noqa: E402
 from nest_mjx.uav.outcome import LandingOutcome  # noqa: E402
 
@@ -43,8 +44,9 @@ def main() -> None:
     untrained = lander_policy(fusion_init(jax.random.PRNGKey(0), len(ACTIONS)), normalizer_init(13), FusionConfig())
     landers = {"untrained": untrained} | {path: load_lander(path) for path in args.landers}
 
-    fly = make_greedy_flight(env, untrained.spec, decisions)
-    start = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(7), args.envs))
+    flights = HoldDecided(env)
+    fly = make_greedy_flight(flights, untrained.spec, decisions)
+    start = jax.jit(flights.reset)(jax.random.split(jax.random.PRNGKey(7), args.envs))
     print(f"{args.envs} starts on {args.sea} seas, {args.stabiliser} deck, {args.seconds:g} s greedy, "
           f"{jax.devices()[0].device_kind}")
     for name, lander in landers.items():

@@ -25,7 +25,7 @@ import jax  # noqa: E402
 
 from agents.ppo import PPOConfig  # noqa: E402
 from agents.ppo_train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train, start_states  # noqa: E402
-from nest_mjx.envs.autoreset import LandingAutoReset  # noqa: E402
+from nest_mjx.envs.autoreset import HoldDecided, LandingAutoReset  # noqa: E402
 from nest_mjx.envs.landing import NestLandingEnv  # noqa: E402
 from nest_mjx.uav.task import LandingTask  # noqa: E402
 
@@ -40,7 +40,7 @@ def run(floor: float, epochs: int) -> dict:
     config = PPOTrainConfig(num_envs=ENVS, rollout_steps=ROLLOUT, total_env_steps=steps, seed=0,
                             ppo=PPOConfig(minibatches=4, imitation_steps=steps, imitation_floor=floor))
     init_fn, epoch_fn = make_train(LandingAutoReset(base), config)
-    fly = make_greedy_flight(base, config.ppo.fusion.spec, HORIZON)
+    fly = make_greedy_flight(HoldDecided(base), config.ppo.fusion.spec, HORIZON)
     distance = lambda state, start: fly(lander_weights(state), start).metrics["distance"].mean()  # noqa: E731
     start = time.perf_counter()
     state = init_fn()

@@ -8,6 +8,8 @@ entirely on steps where no env finished.
 `LandingAutoReset` restarts `nest_landing` for training: a finished landing relaunches
 on the sea that is running (no warm-up to pay again), a non-finite one resets onto a fresh sea.
 
+`HoldDecided` flies `nest_landing` to a fixed horizon, each env held as it ended (a lander's greedy flights).
+
 `StaggeredEpisodes` starts each env's episode clock at a random step, so the batch's
 time limits, and the sensor power-ons that follow them, fall apart instead of landing on
 the same step: measured on the CPU before it existed, a batch restarting in step filled
@@ -18,12 +20,27 @@ Since the trainer stores nothing from the cold start (`nest_stabiliser`'s
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax
 import jax.numpy as jnp
 from brax.envs.base import State, Wrapper
 
-from agents.loop import where_envs
 from nest_mjx.uav.outcome import LandingOutcome
+
+
+def where_envs(where: jax.Array, new: Any, old: Any) -> Any:
+    """Per env (the leading axis of `where`, (B,)): `new` where `where`, else `old`, leaf by leaf. A leaf without that
+    axis is shared by the whole batch and kept from `old`: MuJoCo Warp's contact buffer, which every env of a
+    batched step fills together (and the next step refills)."""
+    n = where.shape[0]
+
+    def pick(a: jax.Array, b: jax.Array) -> jax.Array:
+        if b.ndim == 0 or b.shape[0] != n:
+            return b
+        return jnp.where(where.reshape(where.shape + (1,) * (b.ndim - 1)), a, b)
+
+    return jax.tree.map(pick, new, old)
 
 
 class FreshSeaAutoReset(Wrapper):
@@ -100,4 +117,15 @@ class LandingAutoReset(Wrapper):
         return state.replace(info=state.info | {"ended": ended})
 
 
-__all__ = ["ENDED_KEYS", "FreshSeaAutoReset", "LandingAutoReset", "StaggeredEpisodes"]
+class HoldDecided(Wrapper):
+    """Batched `nest_landing` (wraps the single-env `NestLandingEnv`) flown to a fixed horizon: an env that has ended
+    stays as it ended (no restart), so a batch of flights is scored at one decision count."""
+
+    def reset(self, rng: jax.Array) -> State:
+        return jax.vmap(self.env.reset)(rng)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        return where_envs(state.done > 0, state, jax.vmap(self.env.step)(state, action))
+
+
+__all__ = ["ENDED_KEYS", "FreshSeaAutoReset", "HoldDecided", "LandingAutoReset", "StaggeredEpisodes", "where_envs"]
