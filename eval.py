@@ -58,7 +58,7 @@ from tqdm import tqdm
 
 from nest_mjx.evaluation import report
 from nest_mjx.cli import (BACKEND_HELP, BACKEND_NAMES, FAULT_NAMES, MAX_SEED, SENSOR_SUITE_NAMES, OneLineParser,
-                          finite_float, positive_int, seed, use_compilation_cache)
+                          finite_float, import_mjx_quietly, positive_int, seed, use_compilation_cache)
 from nest_mjx.evaluation.paper import SEA_STATES, paper_trials
 from nest_mjx.sensors.settling import WARMUP_S
 
@@ -242,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.perf_counter()
     use_compilation_cache()
+    import_mjx_quietly()
     from nest_mjx.evaluation import trials  # slow (jax, MuJoCo): only after the input is known to be good
 
     if args.controller not in trials.CONTROLLERS:

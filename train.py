@@ -41,7 +41,8 @@ from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
 from nest_mjx.cli import (BACKEND_HELP, BACKEND_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float,
-                          nonnegative_float, positive_float, positive_int, residual_scale, seed, use_compilation_cache)
+                          import_mjx_quietly, nonnegative_float, positive_float, positive_int, residual_scale, seed,
+                          use_compilation_cache)
 
 
 # --- what each agent's run needs: its default size, its trainer, its logged row and its export -----------------
@@ -472,6 +473,7 @@ def main(argv: list[str] | None = None) -> int:
     from nest_mjx.sharding import initialize_distributed
 
     use_compilation_cache()
+    import_mjx_quietly()
     initialize_distributed()  # a multi-host launch (README): every host's devices join one mesh
     plan = _plan(args, parser)
     if not plan:

@@ -1,9 +1,12 @@
-"""Command-line plumbing shared by train.py and eval.py: one-line errors (exit 2), argument types, and JAX's
-persistent compilation cache."""
+"""Command-line plumbing shared by train.py and eval.py: one-line errors (exit 2), argument types, JAX's
+persistent compilation cache and a quiet import of MJX."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
+import io
 import math
 import os
 from typing import Any, Callable, NoReturn
@@ -37,6 +40,15 @@ def use_compilation_cache() -> None:
     folder = os.environ.get("NEST_MJX_JAX_CACHE", DEFAULT_CACHE)
     if folder != "off" and not jax.config.jax_compilation_cache_dir:
         jax.config.update("jax_compilation_cache_dir", folder)
+
+
+def import_mjx_quietly() -> None:
+    """Import MuJoCo-MJX without the two lines it prints when warp-lang is not installed ("Failed to import warp",
+    the normal case off NVIDIA GPUs, where `SimConfig.backend` "auto" runs MJX's JAX implementation). With warp-lang
+    installed, MJX is left to import when the simulator needs it, so that a broken install still says why."""
+    if importlib.util.find_spec("warp") is None:
+        with contextlib.redirect_stdout(io.StringIO()):
+            import mujoco.mjx  # noqa: F401
 
 
 class OneLineParser(argparse.ArgumentParser):

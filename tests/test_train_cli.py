@@ -50,6 +50,7 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
 def test_the_warp_backend_without_warp_lang_is_one_line(script: str) -> None:
     proc = _run(script, "--backend", "warp", *(["--controller", "locked"] if script == "eval.py" else []))
     assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "warp-lang" in proc.stderr
+    assert "Failed to import" not in proc.stdout  # MJX's own two lines at import, kept out (cli.import_mjx_quietly)
 
 
 TOY_ARGS = ["--agent", "stabiliser", "--sea", "calm", "--envs", "2", "--steps", "600",
