@@ -1,6 +1,7 @@
 """One benchmark command: every stage of the suite on whatever device JAX sees, resumable, with one summary.
 
-    python bench/run.py [--out DIR] [--stages waves sim env landing train peer] [--train-minutes 3]
+    python -m bench [--out DIR] [--stages waves sim env landing train peer] [--train-minutes 3]
+    python bench/run.py ...  (the same)
 
 Each stage runs one script of `bench/` (or `train.py`) as a child process that writes its JSON
 record into DIR; a stage whose record is already there is skipped, so a run cut short (a device

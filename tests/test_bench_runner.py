@@ -4,6 +4,7 @@ exists skipped (the resume), and the summary's tables from the records. No bench
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 
 import pytest
@@ -49,3 +50,13 @@ def test_a_recorded_stage_is_skipped_and_the_summary_holds_its_table(runner, tmp
 def test_an_unknown_stage_is_refused(runner, tmp_path):
     with pytest.raises(ValueError, match="unknown stage"):
         runner.commands("nope", tmp_path, ["1"], 1.0)
+
+
+def test_python_m_bench_is_the_runner(tmp_path):
+    """`python -m bench` (bench/__main__.py) takes run.py's flags: a recorded stage is summarised, nothing is run."""
+    record = {"device": "cpu", "rows": [{"batch": 4, "fields_per_s": 123.0}]}
+    (tmp_path / "waves.json").write_text(json.dumps(record))
+    proc = subprocess.run([sys.executable, "-m", "bench", "--out", str(tmp_path), "--stages", "waves"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads((tmp_path / "summary.json").read_text())["records"]["waves"] == record
