@@ -527,12 +527,14 @@ def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace,
     start = time.perf_counter()
     recipe = _recipe(settings, folder, resumed, parser)
     config = recipe.config
-    state = recipe.init_fn(jax.random.PRNGKey(settings["seed"]))
+    key = jax.random.PRNGKey(settings["seed"])
     checkpoint = os.path.join(folder, "checkpoint.npz")
     rows: list[dict] = []
-    if resumed:
+    if not resumed:
+        state = recipe.init_fn(key)
+    else:  # the checkpoint is the whole state: the initial state's shapes suffice, its program is not compiled
         try:
-            state, extra = load_checkpoint(checkpoint, state)
+            state, extra = load_checkpoint(checkpoint, jax.eval_shape(recipe.init_fn, key))
         except (OSError, ValueError) as err:  # a torn file, or one from another version of the code
             parser.error(f"--resume {folder!r}: {err}")
         rows = extra.get("rows", [])
