@@ -105,12 +105,14 @@ for stage in $stages; do
             # bench/notebook-wheels.txt's wheels in .whl (fetch-wheels.sh, see bench/execute_notebooks.py)
             step 590 notebooks env NEST_MJX_NOTEBOOK_SIZE="${NOTEBOOK_SIZE:-full}" XLA_PYTHON_CLIENT_PREALLOCATE=false \
                 python3 bench/execute_notebooks.py --out "$out/notebooks" notebooks/*.ipynb ;;
-        guidancegrid)  # issue 14: the scripted lander's FAST_BEYOND over GUIDANCE_VALUES on MISSION_TRIALS rough trials
-            # (default 1000), SAC deck (bench/guidance_grid.py; writes its record after every value); the default grid
-            # brackets the best of bench/results/h100-guidance-grid (0.1); there 4 values took a 340 s call, 3 a 301 s one
+        guidancegrid)  # issue 14: a reference lander's FAST_BEYOND over GUIDANCE_VALUES on MISSION_TRIALS rough trials
+            # (default 1000), SAC deck (bench/guidance_grid.py; writes its record after every value); GRID_LANDER scripted
+            # (default) or classical; the default grid brackets the best of bench/results/h100-guidance-grid (0.1, the
+            # scripted lander's); there 4 values took a 340 s call, 3 a 301 s one
             step 590 guidance_grid env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/guidance_grid.py \
                 --per-sea 1000 --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" \
-                --values ${GUIDANCE_VALUES:-0.05 0.1 0.15 0.25 0.35} --json "$out/guidance_grid.json" ;;
+                --lander "${GRID_LANDER:-scripted}" --values ${GUIDANCE_VALUES:-0.05 0.1 0.15 0.25 0.35} \
+                --json "$out/guidance_grid_${GRID_LANDER:-scripted}.json" ;;
         warpinstall)  # issue 16: warp-lang into /tmp/site from the pieces earlier calls stashed (bench/warp_wheel.sh)
             step 60 warp_install bash bench/warp_wheel.sh install ;;
         backendtrain)  # issue 16: the stabiliser's training run (as train) under each of BACKENDS (default "jax warp";

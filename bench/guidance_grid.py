@@ -1,14 +1,16 @@
-"""The scripted lander's switch to coarse moves (`control.landers.FAST_BEYOND`) over a grid, on the same trials.
+"""A reference lander's switch to coarse moves (`control.landers.FAST_BEYOND`) over a grid, on the same trials.
 
     python bench/guidance_grid.py                       # CPU size: the first 32 rough trials, pid_ff deck (~4 min a value)
     python bench/guidance_grid.py --per-sea 1000 --first 1000 --seas moderate rough --controller sac \
         --values 0.15 0.25 0.35 0.5 --json out.json     # GPU size
+    python bench/guidance_grid.py --lander classical ...   # the sensor-based lander, which shares the guidance
 
 Each value flies the same trials (eval.py's `--trials N` seas for N = `--per-sea`, the first `--first` of each sea
-state in `--seas`) with the scripted lander on ground truth, and prints per sea state: landed, the other outcomes,
-the landed trials' mean centre distance and mission time, and the paired count against the shipped value (trials
-only this value lands : trials only the shipped value lands). The best value lands the most trials over every sea
-state asked (ties: the shorter mean mission time); the script says whether the grid brackets it.
+state in `--seas`) with the scripted lander on ground truth (or `--lander classical` on its sensors), and prints per
+sea state: landed, the other outcomes, the landed trials' mean centre distance and mission time, and the paired count
+against the shipped value (trials only this value lands : trials only the shipped value lands). The best value
+lands the most trials over every sea state asked (ties: the shorter mean mission time); the script says whether the
+grid brackets it.
 Why this constant: on rough seas the pad sways at 0.3-0.5 m/s, faster than the fine moves (0.3 m/s), and the
 guidance switches to coarse moves only beyond 0.5 m of predicted offset, by when the UAV is at the pad's rim
 (`bench/landing_failure.py --trial 2018`).
@@ -17,6 +19,7 @@ guidance switches to coarse moves only beyond 0.5 m of predicted offset, by when
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -27,15 +30,15 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from eval import CONTROLLERS, git_commit, policy_stabiliser  # noqa: E402
+from eval import CONTROLLERS, REFERENCE_LANDERS, git_commit, policy_stabiliser  # noqa: E402
 from nest_mjx.control.landers import FAST_BEYOND  # noqa: E402
 from nest_mjx.evaluation import mission, report  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
 
 
-def fly(env, value: float, plan: report.TrialPlan, pick: np.ndarray) -> dict[str, list]:
+def fly(env, lander_name: str, value: float, plan: report.TrialPlan, pick: np.ndarray) -> dict[str, list]:
     """Every picked trial's outcome name, centre distance and mission time under `fast_beyond = value`."""
-    lander = mission.ScriptedLander(fast_beyond=value)
+    lander = dataclasses.replace(mission.reference_lander(lander_name, env), fast_beyond=value)
     result = mission.run_missions(env, lander, plan.wind_speed[pick], plan.wind_direction_deg[pick], plan.seeds[pick])
     return {"outcome": mission.outcome_names(result["outcome"], result["nonfinite"]),
             "center_distance_m": result["center_distance_m"].tolist(), "time_s": result["time_s"].tolist()}
@@ -69,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first", type=int, default=32, help="trials flown of each sea state (the first of its block)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--controller", default="pid_ff", choices=CONTROLLERS)
+    parser.add_argument("--lander", default="scripted", choices=REFERENCE_LANDERS)
     parser.add_argument("--weights", default="weights/stabiliser.npz", help="--controller sac's policy")
     parser.add_argument("--json", help="write the trials, the command and the commit here")
     args = parser.parse_args(argv)
@@ -87,11 +91,11 @@ def main(argv: list[str] | None = None) -> int:
     pick = np.concatenate([names.index(s) * args.per_sea + np.arange(args.first) for s in args.seas])
     device = f"{jax.devices()[0].device_kind} ({jax.devices()[0].platform}, {platform.machine()}, {os.cpu_count()} cores)"
     record = {"command": " ".join(["python", *sys.argv]), "commit": commit, "dirty": dirty, "device": device,
-              "controller": args.controller, "per_sea": args.per_sea, "first": args.first, "seas": args.seas,
+              "controller": args.controller, "lander": args.lander, "per_sea": args.per_sea, "first": args.first, "seas": args.seas,
               "seed": args.seed, "task": env.task.record(), "shipped": FAST_BEYOND, "cells": {}}
     cells = {}
     for value in [FAST_BEYOND] + [v for v in values if v != FAST_BEYOND]:  # the shipped value first: the pairing's base
-        cells[value] = fly(env, value, plan, pick)
+        cells[value] = fly(env, args.lander, value, plan, pick)
         print(f"fast_beyond {value:g}: {cells[value]['outcome'].count('landed')}/{len(pick)} landed", flush=True)
         record["cells"][f"{value:g}"] = cells[value]
         if args.json:  # after every value: a run cut short keeps what finished
@@ -99,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                 json.dump(record, f, indent=1)
     cells = dict(sorted(cells.items()))
     rows, best = summary(cells, args.seas, args.first, FAST_BEYOND)
-    print(f"\nscripted lander, {args.controller} deck, task v{env.task.version}, trials of eval.py --trials {args.per_sea} "
+    print(f"\n{args.lander} lander, {args.controller} deck, task v{env.task.version}, trials of eval.py --trials {args.per_sea} "
           f"--seed {args.seed} (the first {args.first} of each sea state); {device}; "
           f"commit {commit}{' (dirty)' if dirty else ''}\n")
     print("| fast_beyond (m) | sea | landed | other outcomes | centre distance m (landed, mean) | mission time s "

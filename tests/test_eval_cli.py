@@ -686,8 +686,12 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     assert not getattr(classical, "privileged", False) and hash(classical) == hash(mission.ClassicalLander(0.1, render))
     obs = {"rgb": jnp.zeros((n, 64, 64, 3)), "thermal": jnp.zeros((n, 32, 32)), "lidar": jnp.full((n, 16, 64), 5.0),
            "mask": jnp.ones((n, 3)), "nav": jnp.zeros((n, 13))}
-    ids, memory = classical.act(obs, classical.init(n))
-    assert ids.shape == (n,) and ids.dtype == jnp.int32 and memory.offset.shape == (n, 2)
+    ids, (sensed, switch) = classical.act(obs, classical.init(n))
+    assert ids.shape == (n,) and ids.dtype == jnp.int32 and sensed.offset.shape == (n, 2)
+    np.testing.assert_array_equal(switch, np.full(n, FAST_BEYOND, np.float32))
+    sooner = mission.ClassicalLander(0.1, render, fast_beyond=0.25)  # its switch rides in the memory, as above
+    assert sooner == classical and hash(sooner) == hash(classical)
+    np.testing.assert_array_equal(sooner.act(obs, sooner.init(n))[1][1], np.full(n, 0.25, np.float32))
     learned = mission.MemorylessLander(lambda o: jnp.argmax(o["nav"][:, :3], axis=-1))
     assert learned.init(n) == () and learned.act(obs, ())[0].dtype == jnp.int32
 

@@ -210,6 +210,8 @@ def test_the_sensor_lander_finds_the_hot_marker_or_else_the_vessel():
     obs = {"thermal": thermal, "lidar": jnp.asarray(flat), "mask": jnp.ones(3), "nav": nav}
     action, memory = sensor_lander(obs, sensor_lander_init(), 0.1, render)
     assert int(action) == ACTION_IDS["forward"] and float(memory.unseen_s) == 0.0  # measured
+    # 1.7 m ahead: coarse beyond the shipped switch (FAST_BEYOND), fine within a 2 m one (bench/guidance_grid.py)
+    assert int(sensor_lander(obs, sensor_lander_init(), 0.1, render, fast_beyond=2.0)[0]) == ACTION_IDS["forward_slow"]
     no_thermal = {**obs, "mask": jnp.array([1.0, 0.0, 1.0])}
     action, _ = sensor_lander(no_thermal, memory, 0.1, render)
     assert int(action) == ACTION_IDS["forward"]  # on the dead-reckoned offset for DEAD_RECKON_S

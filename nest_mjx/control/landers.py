@@ -199,9 +199,11 @@ def full_view_height(render: RenderConfig) -> float:
 
 
 def sensor_lander(
-    obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, render: RenderConfig
+    obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, render: RenderConfig,
+    fast_beyond: float | jax.Array = FAST_BEYOND,
 ) -> tuple[jax.Array, SensorLanderMemory]:
-    """One env's action id () and memory from its observation alone, `dt` s after the last.
+    """One env's action id () and memory from its observation alone, `dt` s after the last (`fast_beyond`: its
+    guidance's switch to coarse moves, m).
 
     The marker's centre in the thermal image (`marker_offset`) at the height the LiDAR's
     innermost ring gives (median return; the last height without one). The relative
@@ -238,9 +240,9 @@ def sensor_lander(
     offset = jnp.where(measured, offset, memory.offset - rel_vel * dt)
     reckoned = ~measured & ((unseen_s <= DEAD_RECKON_S) | (jnp.isfinite(unseen_s) & (height < COMMIT_HEIGHT)))
     vessel_found, vessel = vessel_offset(obs["lidar"], render.lidar)
-    toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(())), ACTION_IDS["hold"])
+    toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(()), fast_beyond), ACTION_IDS["hold"])
     look_again = jnp.where(height < FLARE_HEIGHT, ACTION_IDS["ascend"], toward_vessel)
-    action = jnp.where(measured | reckoned, guidance(offset, rel_vel, height, jnp.zeros(())), look_again)
+    action = jnp.where(measured | reckoned, guidance(offset, rel_vel, height, jnp.zeros(()), fast_beyond), look_again)
     memory = SensorLanderMemory(jnp.where(measured | reckoned, offset, memory.offset), height, pad_vel, uav_vel, unseen_s)
     return action.astype(jnp.int32), memory
 

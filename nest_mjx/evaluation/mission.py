@@ -112,16 +112,20 @@ class ScriptedLander:
 
 @dataclasses.dataclass(frozen=True)
 class ClassicalLander:
-    """`control.landers.sensor_lander`: the heated marker in the thermal image, the LiDAR's height, `dt` s apart."""
+    """`control.landers.sensor_lander`: the heated marker in the thermal image, the LiDAR's height, `dt` s apart
+    (`fast_beyond`: its guidance's switch, carried in the memory beside the lander's own, as `ScriptedLander`'s)."""
 
     dt: float
     render: RenderConfig
+    fast_beyond: float = dataclasses.field(default=FAST_BEYOND, compare=False)
 
-    def init(self, n: int) -> Any:
-        return jax.vmap(lambda _: sensor_lander_init())(jnp.arange(n))
+    def init(self, n: int) -> tuple[Any, jax.Array]:
+        return jax.vmap(lambda _: sensor_lander_init())(jnp.arange(n)), jnp.full(n, self.fast_beyond, jnp.float32)
 
-    def act(self, obs: Mapping[str, Any], memory: Any) -> tuple[jax.Array, Any]:
-        return jax.vmap(lambda o, m: sensor_lander(o, m, self.dt, self.render))(obs, memory)
+    def act(self, obs: Mapping[str, Any], memory: tuple[Any, jax.Array]) -> tuple[jax.Array, tuple[Any, jax.Array]]:
+        sensed, switch = memory
+        action, sensed = jax.vmap(lambda o, m, f: sensor_lander(o, m, self.dt, self.render, f))(obs, sensed, switch)
+        return action, (sensed, switch)
 
 
 class MemorylessLander:
