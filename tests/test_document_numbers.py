@@ -18,6 +18,7 @@ import json
 import re
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -440,20 +441,39 @@ def test_the_landing_bench_row_is_its_record(card: str, folder: str) -> None:
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (printed, values)
 
 
-def test_the_guidance_grid_table_is_its_record() -> None:
-    """BENCHMARKS.md's CPU grid of the scripted lander's FAST_BEYOND: landed, the landed trials' mean centre distance
-    and mission time, and the paired count against the shipped value, per value, from bench/guidance_grid.py's record."""
-    record = json.loads((ROOT / "bench/results/cpu-guidance-grid/guidance_grid.json").read_text())
+def _grid_rows_are_the_record(record: dict, row: Callable[[str], str]) -> None:
+    """Per value of a bench/guidance_grid.py record: landed of flown, the landed trials' mean centre distance and
+    mission time, and the paired count against the shipped value, as the one BENCHMARKS.md row `row(value)` matches
+    (its groups in that order) prints them; the shipped value's row says so."""
     base = np.array(record["cells"][f"{record['shipped']:g}"]["outcome"]) == "landed"
-    assert record["best"] == 0.25 and record["seas"] == ["rough"]
     for value, cell in record["cells"].items():
         landed = np.array(cell["outcome"]) == "landed"
         shipped = " \\(shipped\\)" if float(value) == record["shipped"] else ""
-        pattern = (rf"\| {re.escape(value)}{shipped} \| (\d+)/(\d+) \| {NUMBER} \| {NUMBER} \| (\d+):(\d+) \|")
-        printed = _quoted("BENCHMARKS.md", pattern)
+        printed = _quoted("BENCHMARKS.md", row(re.escape(value) + shipped))
         values = [landed.sum(), landed.size, np.mean(np.array(cell["center_distance_m"])[landed]),
                   np.mean(np.array(cell["time_s"])[landed]), np.sum(landed & ~base), np.sum(base & ~landed)]
         assert all(_agrees(p, v) for p, v in zip(printed, values)), (value, printed, values)
+
+
+def test_the_guidance_grid_table_is_its_record() -> None:
+    """BENCHMARKS.md's CPU grid of the scripted lander's FAST_BEYOND, from bench/guidance_grid.py's record."""
+    record = json.loads((ROOT / "bench/results/cpu-guidance-grid/guidance_grid.json").read_text())
+    assert record["best"] == 0.25 and record["seas"] == ["rough"]
+    _grid_rows_are_the_record(record, lambda v: rf"\| {v} \| (\d+)/(\d+) \| {NUMBER} \| {NUMBER} \| (\d+):(\d+) \|")
+    classical = json.loads((ROOT / "bench/results/cpu-guidance-grid-classical/guidance_grid.json").read_text())
+    assert classical["lander"] == "classical" and classical["controller"] == "pid_ff" and classical["first"] == 32
+    _grid_rows_are_the_record(
+        classical, lambda v: rf"\| {v} \| (\d+) of (\d+) \| [^|]* \| {NUMBER} \| {NUMBER} \| (\d+):(\d+) \|")
+    for value, cell in classical["cells"].items():  # the crashes column
+        counts = [cell["outcome"].count(o) for o in ("crashed_touchdown", "crashed_hull", "lost")]
+        shipped = " \\(shipped\\)" if float(value) == classical["shipped"] else ""
+        printed = _quoted("BENCHMARKS.md", rf"\| {re.escape(value)}{shipped} \| \d+ of \d+ \| (\d+) / (\d+) / (\d+) \|")
+        assert [int(c) for c in printed] == counts and sum(counts) + cell["outcome"].count("landed") == 32, value
+    assert classical["best"] == 0.05 and classical["cells"]["0.05"] == classical["cells"]["0.1"]  # "a tie with 0.1"
+    landed = {v: np.array(c["outcome"]) == "landed" for v, c in classical["cells"].items()}
+    mean_time = {v: np.mean(np.array(classical["cells"][v]["time_s"])[landed[v]]) for v in ("0.1", "0.5")}
+    _check("BENCHMARKS.md", r"and land (\d+) more than 0\.5, (\d+) s sooner",
+           [landed["0.1"].sum() - landed["0.5"].sum(), mean_time["0.5"] - mean_time["0.1"]])
     sac = json.loads((ROOT / "bench/results/cpu-guidance-grid-sac/guidance_grid.json").read_text())
     landed = {v: np.array(c["outcome"]) == "landed" for v, c in sac["cells"].items()}
     assert sac["controller"] == "sac" and sac["first"] == 32
