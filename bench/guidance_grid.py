@@ -91,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     pick = np.concatenate([names.index(s) * args.per_sea + np.arange(args.first) for s in args.seas])
     device = f"{jax.devices()[0].device_kind} ({jax.devices()[0].platform}, {platform.machine()}, {os.cpu_count()} cores)"
     record = {"command": " ".join(["python", *sys.argv]), "commit": commit, "dirty": dirty, "device": device,
-              "controller": args.controller, "lander": args.lander, "per_sea": args.per_sea, "first": args.first, "seas": args.seas,
-              "seed": args.seed, "task": env.task.record(), "shipped": FAST_BEYOND, "cells": {}}
+              "controller": args.controller, "lander": args.lander, "per_sea": args.per_sea, "first": args.first,
+              "seas": args.seas, "seed": args.seed, "task": env.task.record(), "shipped": FAST_BEYOND, "cells": {}}
     cells = {}
     for value in [FAST_BEYOND] + [v for v in values if v != FAST_BEYOND]:  # the shipped value first: the pairing's base
         cells[value] = fly(env, args.lander, value, plan, pick)

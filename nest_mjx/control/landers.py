@@ -240,7 +240,8 @@ def sensor_lander(
     offset = jnp.where(measured, offset, memory.offset - rel_vel * dt)
     reckoned = ~measured & ((unseen_s <= DEAD_RECKON_S) | (jnp.isfinite(unseen_s) & (height < COMMIT_HEIGHT)))
     vessel_found, vessel = vessel_offset(obs["lidar"], render.lidar)
-    toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(()), fast_beyond), ACTION_IDS["hold"])
+    toward_vessel = jnp.where(vessel_found, guidance(vessel, jnp.zeros(2), height, jnp.zeros(()), fast_beyond),
+                              ACTION_IDS["hold"])
     look_again = jnp.where(height < FLARE_HEIGHT, ACTION_IDS["ascend"], toward_vessel)
     action = jnp.where(measured | reckoned, guidance(offset, rel_vel, height, jnp.zeros(()), fast_beyond), look_again)
     memory = SensorLanderMemory(jnp.where(measured | reckoned, offset, memory.offset), height, pad_vel, uav_vel, unseen_s)
