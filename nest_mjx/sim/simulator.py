@@ -77,8 +77,8 @@ class Simulator:
         self.model = vessel_model(config.vessel, None if config.payload is None else config.payload.add_to)
         self.mjx_model = mjx.put_model(self.model, impl=self.backend)  # MJX says in one line where warp-lang is missing
         # Warp's contact buffer serves the whole batch: as many contacts per env as JAX allocates, for warp_max_envs
-        per_env = mjx.make_data(self.model, impl="jax")._impl.contact.dist.shape[0]
-        self.warp_contacts = per_env * config.warp_max_envs if self.backend == "warp" and per_env else None
+        per_env = mjx.make_data(self.model, impl="jax")._impl.contact.dist.shape[0] if self.backend == "warp" else 0
+        self.warp_contacts = per_env * config.warp_max_envs if per_env else None
         self.layout = ModelLayout(self.model)
         self.hull = HullForces(config, self.model, self.layout.hull_id)
 
