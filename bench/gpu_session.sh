@@ -107,11 +107,11 @@ for stage in $stages; do
                 python3 bench/execute_notebooks.py --out "$out/notebooks" notebooks/*.ipynb ;;
         guidancegrid)  # issue 14: a reference lander's FAST_BEYOND over GUIDANCE_VALUES on MISSION_TRIALS rough trials
             # (default 1000), SAC deck (bench/guidance_grid.py; writes its record after every value); GRID_LANDER scripted
-            # (default) or classical; the default grid brackets the best of bench/results/h100-guidance-grid (0.1, the
-            # scripted lander's); there 4 values took a 340 s call, 3 a 301 s one
+            # (default) or classical; the default grid brackets the shipped 0.1 (bench/results/h100-guidance-grid's
+            # best for the scripted lander); there 4 values took a 340 s call, 3 a 301 s one
             step 590 guidance_grid env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/guidance_grid.py \
                 --per-sea 1000 --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" \
-                --lander "${GRID_LANDER:-scripted}" --values ${GUIDANCE_VALUES:-0.05 0.1 0.15 0.25 0.35} \
+                --lander "${GRID_LANDER:-scripted}" --values ${GUIDANCE_VALUES:-0.05 0.15 0.25 0.5} \
                 --json "$out/guidance_grid_${GRID_LANDER:-scripted}.json" ;;
         warpinstall)  # issue 16: warp-lang into /tmp/site from the pieces earlier calls stashed (bench/warp_wheel.sh)
             step 60 warp_install bash bench/warp_wheel.sh install ;;

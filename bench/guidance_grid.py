@@ -2,7 +2,7 @@
 
     python bench/guidance_grid.py                       # CPU size: the first 32 rough trials, pid_ff deck (~4 min a value)
     python bench/guidance_grid.py --per-sea 1000 --first 1000 --seas moderate rough --controller sac \
-        --values 0.15 0.25 0.35 0.5 --json out.json     # GPU size
+        --values 0.05 0.15 0.25 0.35 0.5 --json out.json     # GPU size: bench/results/h100-guidance-grid's grid
     python bench/guidance_grid.py --lander classical ...   # the sensor-based lander, which shares the guidance
 
 Each value flies the same trials (eval.py's `--trials N` seas for N = `--per-sea`, the first `--first` of each sea
@@ -11,9 +11,9 @@ sea state: landed, the other outcomes, the landed trials' mean centre distance a
 against the shipped value (trials only this value lands : trials only the shipped value lands). The best value
 lands the most trials over every sea state asked (ties: the shorter mean mission time); the script says whether the
 grid brackets it.
-Why this constant: on rough seas the pad sways at 0.3-0.5 m/s, faster than the fine moves (0.3 m/s), and the
-guidance switches to coarse moves only beyond 0.5 m of predicted offset, by when the UAV is at the pad's rim
-(`bench/landing_failure.py --trial 2018`).
+Why this constant: on rough seas the pad sways at 0.3-0.5 m/s, faster than the fine moves (0.3 m/s), and with the
+switch at its first value, 0.5 m of predicted offset, coarse moves came only when the UAV was at the pad's rim
+(`bench/landing_failure.py --trial 2018`); the GPU grid above chose 0.1.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def summary(cells: dict[float, dict[str, list]], seas: list[str], first: int, sh
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--values", type=float, nargs="+", default=[0.15, 0.25, 0.35, FAST_BEYOND])
+    parser.add_argument("--values", type=float, nargs="+", default=[0.05, 0.25, 0.5, FAST_BEYOND])
     parser.add_argument("--seas", nargs="+", default=["rough"], choices=list(SEA_STATES))
     parser.add_argument("--per-sea", type=int, default=1000, help="N of eval.py --trials N, whose seas are flown")
     parser.add_argument("--first", type=int, default=32, help="trials flown of each sea state (the first of its block)")

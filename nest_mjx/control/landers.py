@@ -68,7 +68,9 @@ def twist_command(action: jax.Array, yaw: jax.Array) -> TwistCommand:
 # --- the scripted lander on ground truth ------------------------------------------------------
 STAND_HEIGHT = 0.1  # m: the UAV's centre above the pad with its feet on it (QuadrotorParams feet)
 LEAD_S = 0.6  # s: the offset is judged where it will be, given the relative velocity (the velocity loop's lag)
-FAST_BEYOND = 0.5  # m of predicted offset along an axis: coarse moves beyond, fine moves within
+# m of predicted offset along an axis: coarse moves beyond, fine moves within; chosen by `bench/guidance_grid.py` on
+# 1000 rough trials (bench/results/h100-guidance-grid: 0.1 lands 904 of 1000 inside a 0.05-0.5 grid, 0.5 722)
+FAST_BEYOND = 0.1
 FLARE_HEIGHT = 1.0  # m of feet above the pad: below it, descend slowly
 TOUCHDOWN_LIMIT = 0.8  # m/s: descend slowly only while its speed plus the pad's climb rate stay below this
 COMMIT_HEIGHT = 0.1  # m of feet above the pad: below it, over the pad's middle, the descent is no longer given up
