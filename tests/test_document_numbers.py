@@ -448,7 +448,7 @@ def _grid_rows_are_the_record(record: dict, row: Callable[[str], str]) -> None:
     base = np.array(record["cells"][f"{record['shipped']:g}"]["outcome"]) == "landed"
     for value, cell in record["cells"].items():
         landed = np.array(cell["outcome"]) == "landed"
-        shipped = " \\(shipped\\)" if float(value) == record["shipped"] else ""
+        shipped = " \\(shipped then\\)" if float(value) == record["shipped"] else ""
         printed = _quoted("BENCHMARKS.md", row(re.escape(value) + shipped))
         values = [landed.sum(), landed.size, np.mean(np.array(cell["center_distance_m"])[landed]),
                   np.mean(np.array(cell["time_s"])[landed]), np.sum(landed & ~base), np.sum(base & ~landed)]
@@ -466,7 +466,7 @@ def test_the_guidance_grid_table_is_its_record() -> None:
         classical, lambda v: rf"\| {v} \| (\d+) of (\d+) \| [^|]* \| {NUMBER} \| {NUMBER} \| (\d+):(\d+) \|")
     for value, cell in classical["cells"].items():  # the crashes column
         counts = [cell["outcome"].count(o) for o in ("crashed_touchdown", "crashed_hull", "lost")]
-        shipped = " \\(shipped\\)" if float(value) == classical["shipped"] else ""
+        shipped = " \\(shipped then\\)" if float(value) == classical["shipped"] else ""
         printed = _quoted("BENCHMARKS.md", rf"\| {re.escape(value)}{shipped} \| \d+ of \d+ \| (\d+) / (\d+) / (\d+) \|")
         assert [int(c) for c in printed] == counts and sum(counts) + cell["outcome"].count("landed") == 32, value
     assert classical["best"] == 0.05 and classical["cells"]["0.05"] == classical["cells"]["0.1"]  # "a tie with 0.1"
@@ -592,7 +592,7 @@ def test_the_gpu_guidance_grid_table_is_its_records() -> None:
                 _check("BENCHMARKS.md", rf"\| {re.escape(value)} \| \**(\d+)/1000\** \| (\d+) / (\d+) \| {NUMBER} \| {NUMBER} \| "
                        rf"(\d+):(\d+) \|", stats(cell, base))
     first, second = (stats(r["cells"]["0.5"], np.zeros(1000, bool))[:5] for r in records[::-1])
-    _check("BENCHMARKS.md", rf"\| 0.5 \(shipped\) \| (\d+)/1000, again (\d+)/1000 \| (\d+) / (\d+), again (\d+) / (\d+) \| "
+    _check("BENCHMARKS.md", rf"\| 0.5 \(shipped then\) \| (\d+)/1000, again (\d+)/1000 \| (\d+) / (\d+), again (\d+) / (\d+) \| "
            rf"{NUMBER}, {NUMBER} \| {NUMBER}, {NUMBER} \|",
            [first[0], second[0], first[1], first[2], second[1], second[2], first[3], second[3], first[4], second[4]])
     best = max(landed_of, key=lambda v: landed_of[v][0].sum())
@@ -686,6 +686,7 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
 #: 1000-trial rows (session 17, one H200): label -> (record, trials per sea state).
 MISSION200 = "h200-lander-offset-11min"
 MISSION1000 = "h200-decks-missions1000"
+SWITCH01 = "h100-fast-beyond-0.1"  # session 22, one H100: the references with FAST_BEYOND 0.1, a lander retrained on it
 RANDOM_TRIAL_ROWS = {"learned (shipped), first run": (f"{MISSION200}/mission200_learned.json.gz", 200),
                 "learned (shipped), second run": (f"{MISSION200}/mission200_learned_rerun.json.gz", 200),
                 "classical, first run": (f"{MISSION200}/mission200_classical.json.gz", 200),
@@ -693,7 +694,12 @@ RANDOM_TRIAL_ROWS = {"learned (shipped), first run": (f"{MISSION200}/mission200_
                 "scripted (reference: ground truth)": (f"{MISSION200}/mission200_scripted.json.gz", 200),
                 "learned (shipped), 1000": (f"{MISSION1000}/mission1000_learned.json.gz", 1000),
                 "classical, 1000": (f"{MISSION1000}/mission1000_classical.json.gz", 1000),
-                "scripted (reference: ground truth), 1000": (f"{MISSION1000}/mission1000_scripted.json.gz", 1000)}
+                "scripted (reference: ground truth), 1000": (f"{MISSION1000}/mission1000_scripted.json.gz", 1000),
+                "scripted with the switch at 0.1 (reference: ground truth)": (f"{SWITCH01}/mission1000_scripted.json.gz", 1000),
+                "classical with the switch at 0.1": (f"{SWITCH01}/mission1000_classical.json.gz", 1000),
+                "learned, retrained on a 0.1 teacher (not shipped)": (f"{SWITCH01}/mission1000_learned.json.gz", 1000),
+                "learned, that run at epoch 83 of 150 (not shipped)":
+                    (f"{SWITCH01}/mission1000_learned_epoch83.json.gz", 1000)}
 TRIPLE = r" / ".join([NUMBER] * 3)
 
 
@@ -767,6 +773,51 @@ def test_the_1000_trial_paired_landings_are_what_the_script_prints(load_script) 
            [rough["crashed_hull"], rough["crashed_touchdown"]])
 
 
+def test_the_switch_at_01_paragraphs_are_the_script_and_the_records(load_script) -> None:
+    """The 0.1-switch paragraphs: each lander paired with its 0.5 self, the shipped lander with the classical one at
+    0.1 and with its retrain (counts and p as bench/paired_trials.py prints them), the outcomes, and the training."""
+    bench = load_script("bench/paired_trials.py", "paired_trials_for_switch")
+    trials = lambda folder, name: _eval_record(f"{folder}/mission1000_{name}.json.gz")["trials"]  # noqa: E731
+    def split(a: tuple[str, str], b: tuple[str, str], seas: tuple[str, ...]) -> tuple[list[int], list[float]]:
+        rows = bench.paired_landings(trials(*a), trials(*b))
+        return [rows[s][k] for s in seas for k in ("a_only", "b_only")], [rows[s]["p_value"] for s in seas]
+    pairs = [split((SWITCH01, "scripted"), (MISSION1000, "scripted"), ("moderate", "rough")),
+             split((SWITCH01, "classical"), (MISSION1000, "classical"), PRESETS),
+             split((MISSION1000, "learned"), (SWITCH01, "classical"), PRESETS),
+             split((SWITCH01, "learned"), (MISSION1000, "learned"), PRESETS)]
+    p = r"\(p = ([0-9.e+-]+)\)"
+    patterns = [rf"scripted, moderate (\d+) against (\d+) {p}, rough (\d+) against (\d+) {p};",
+                rf"classical, calm (\d+) against (\d+) {p}, moderate (\d+) against (\d+) {p}, rough (\d+) against (\d+) \(p ="
+                rf" ([0-9.e+-]+)\)\.",
+                rf"classical lander at 0.1: calm (\d+) against (\d+) {p}, moderate (\d+) against (\d+) {p}, rough (\d+) "
+                rf"against (\d+) {p}:",
+                rf"its H200 run\): calm (\d+) against (\d+) {p}, moderate (\d+) against (\d+) {p}, rough (\d+) against "
+                rf"(\d+) {p}:"]
+    for pattern, (counts, p_values) in zip(patterns, pairs, strict=True):
+        printed = [float(x) for x in _quoted("BENCHMARKS.md", pattern)]
+        assert [printed[i] for i in range(len(printed)) if i % 3 != 2] == counts, (pattern, printed, counts)
+        assert printed[2::3] == pytest.approx(p_values, rel=0.05), (pattern, printed, p_values)
+    scripted = _eval_record(f"{SWITCH01}/mission1000_scripted.json.gz")["summary"]["sea_states"]["rough"]["outcomes"]
+    _check("BENCHMARKS.md", rf"\(rough: {NUMBER} hull strikes, {NUMBER} touchdowns outside the limits\), 2-7 s sooner",
+           [scripted["crashed_hull"], scripted["crashed_touchdown"]])
+    learned = _eval_record(f"{SWITCH01}/mission1000_learned.json.gz")["summary"]["sea_states"]["rough"]["outcomes"]
+    _check("BENCHMARKS.md", rf"of its {NUMBER} rough-sea failures {NUMBER} are touchdowns outside the limits",
+           [1000 - learned["landed"], learned["crashed_touchdown"]])
+    metrics = list(csv.DictReader((ROOT / "bench/results" / SWITCH01 / "metrics.csv").open()))
+    last = metrics[-10:]
+    episodes = sum(int(r["episodes"]) for r in last)
+    landed = sum(int(r["episodes"]) * float(r["landed_pct"]) for r in last) / episodes
+    _check("BENCHMARKS.md", rf"The first epoch, the compile, took {NUMBER} s, then 2.0 s an epoch alone \({NUMBER} k "
+           rf"decisions per second\): epoch 83 at {NUMBER} s of the run's clock, epoch 150 \({NUMBER} M decisions\) at "
+           rf"{NUMBER} s", [float(metrics[0]["wall_s"]), np.median([float(r["steps_per_s"]) for r in metrics[1:83]]) / 1e3,
+                            float(metrics[82]["wall_s"]), int(metrics[-1]["env_steps"]) / 1e6, float(metrics[-1]["wall_s"])])
+    _check("BENCHMARKS.md", rf"landed {NUMBER} % over the last 10 epochs \({NUMBER} episodes; the shipped", [landed, episodes])
+    cpu = (ROOT / "bench/results" / SWITCH01 / "cpu_short_training_teacher01.txt").read_text()
+    untrained, trained = (float(x) for x in re.search(r"'untrained_m': ([0-9.]+), 'trained_m': ([0-9.]+)", cpu).groups())
+    _check("BENCHMARKS.md", rf"brought the greedy lander from {NUMBER} m to {NUMBER} m of the pad \({NUMBER} % closer",
+           [untrained, trained, 100 * (1 - trained / untrained)])
+
+
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:
     """The 200-trial sentence on one modality forced out: each run's landed % per sea state."""
     values = []
@@ -816,9 +867,10 @@ def test_readme_quotes_the_shipped_landers_records() -> None:
     rates = [_eval_record(f"{MISSION200}/mission200_{name}.json.gz")["summary"]["sea_states"][s]["success"]["rate_pct"]
              for name in ("learned", "classical") for s in PRESETS]
     _check("README.md", rf"{triple} % against the classical lander's {triple} % on the same seeds", rates)
-    rates = [_eval_record(f"{MISSION1000}/mission1000_{name}.json.gz")["summary"]["sea_states"][s]["success"]["rate_pct"]
-             for name in ("learned", "classical", "scripted") for s in PRESETS]
-    _check("README.md", rf"over 1000 per sea state {triple} % against {triple} %, the scripted reference {triple} %", rates)
+    rates = [_eval_record(f"{folder}/mission1000_{name}.json.gz")["summary"]["sea_states"][s]["success"]["rate_pct"]
+             for folder, name in ((MISSION1000, "learned"), (SWITCH01, "classical"), (SWITCH01, "scripted")) for s in PRESETS]
+    _check("README.md", rf"shipped lander lands {triple} % \(one H200\) against {triple} %, the scripted reference {triple} %",
+           rates)
     paper = _eval_record(LANDER_ROWS["learned, H200 11 min with the offset term (shipped)"])["summary"]["sea_states"]
     landed = [paper[s]["success"]["landed"] for s in PRESETS]
     _check("README.md", rf"lands {NUMBER} of the\s+paper's 15 against", [sum(landed)])

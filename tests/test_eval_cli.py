@@ -676,10 +676,10 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     np.testing.assert_array_equal(ids, jax.vmap(scripted_lander)(truth))
     np.testing.assert_array_equal(memory, np.full(n, FAST_BEYOND, np.float32))
     # the switch rides in the memory: one hash (one compiled flight) for every value, and each value acts as its own
-    sooner = mission.ScriptedLander(fast_beyond=0.25)
-    assert sooner == scripted and hash(sooner) == hash(scripted)
+    sooner, later = mission.ScriptedLander(fast_beyond=0.25), mission.ScriptedLander(fast_beyond=0.5)
+    assert sooner == scripted == later and hash(sooner) == hash(scripted) == hash(later)
     far = {"pad_offset": jnp.array([[0.4, 0.0, -1.0]]), "rel_vel": jnp.zeros((1, 3)), "pad_vel": jnp.zeros((1, 3))}
-    coarse, fine = (lander.act({"truth": far}, lander.init(1))[0] for lander in (sooner, scripted))
+    coarse, fine = (lander.act({"truth": far}, lander.init(1))[0] for lander in (sooner, later))
     assert coarse == ACTION_IDS["forward"] and fine == ACTION_IDS["forward_slow"]  # 0.4 m: beyond 0.25, within 0.5
     render = RenderConfig()
     classical = mission.ClassicalLander(0.1, render)

@@ -21,8 +21,8 @@ import pytest
 from conftest import CHEAP_COMPILE
 
 from nest_mjx.control.landers import (
-    ACTION_IDS, DEAD_RECKON_S, full_view_height, guidance, marker_offset, scripted_lander, sensor_lander, sensor_lander_init,
-    vessel_offset,
+    ACTION_IDS, DEAD_RECKON_S, FAST_BEYOND, full_view_height, guidance, marker_offset, scripted_lander, sensor_lander,
+    sensor_lander_init, vessel_offset,
 )
 from nest_mjx.envs.landing import LANDED_BONUS, OFFSET_WEIGHT, TOUCHDOWN_WEIGHT, NestLandingEnv, approach_potential, landing_reward
 from nest_mjx.rendering import RENDER_SUITES, RenderConfig, RenderSuite
@@ -171,12 +171,29 @@ def test_the_reward_charges_the_touchdown_speed_once_at_first_contact():
 def test_guidance_aligns_then_descends_and_waits_for_a_climbing_pad():
     zero2, high, low = jnp.zeros(2), jnp.asarray(4.0), jnp.asarray(0.5)
     assert int(guidance(jnp.array([2.0, 0.3]), zero2, high, 0.0)) == ACTION_IDS["forward"]
-    assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0)) == ACTION_IDS["right_slow"]
-    assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0, fast_beyond=0.25)) == ACTION_IDS["right"]  # coarse sooner
-    assert int(guidance(jnp.array([0.3, 0.0]), jnp.array([1.0, 0.0]), low, 0.0)) == ACTION_IDS["back_slow"]  # overshoot ahead
+    assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0)) == ACTION_IDS["right"]  # beyond FAST_BEYOND
+    assert int(guidance(jnp.array([0.1, -0.3]), zero2, low, 0.0, fast_beyond=0.5)) == ACTION_IDS["right_slow"]  # a later switch
+    overshoot = guidance(jnp.array([0.3, 0.0]), jnp.array([1.0, 0.0]), low, 0.0, fast_beyond=0.5)  # 0.3 m ahead, closing
+    assert int(overshoot) == ACTION_IDS["back_slow"]  # 0.3 m behind in the 0.6 s lead
     assert int(guidance(zero2, zero2, high, 0.0)) == ACTION_IDS["descend"]
     assert int(guidance(zero2, zero2, low, 0.0)) == ACTION_IDS["descend_slow"]
     assert int(guidance(zero2, zero2, low, 0.6)) == ACTION_IDS["hold"]  # 0.4 + 0.6 m/s would touch down too hard
+
+
+def test_a_switch_inside_the_alignment_cone_leaves_only_coarse_moves():
+    """A move comes only outside the cone (0.15 m + 10 % of the height), along its larger axis, so any switch up to
+    0.15 m makes every move coarse: the grid's 0.05, 0.1 (FAST_BEYOND) and 0.15 are one lander; 0.5 is not."""
+    rng = np.random.default_rng(0)
+    n = 4096
+    cases = [jnp.asarray(a, jnp.float32) for a in (rng.uniform(-3, 3, (n, 2)), rng.uniform(-1, 1, (n, 2)),
+                                                  rng.uniform(0, 5, n), rng.uniform(-0.5, 0.5, n))]
+    act = {b: np.asarray(jax.vmap(lambda o, v, h, c: guidance(o, v, h, c, b))(*cases))
+           for b in (0.05, FAST_BEYOND, 0.15, 0.5)}
+    fine = [ACTION_IDS[f"{axis}_slow"] for axis in ("forward", "back", "left", "right")]
+    assert FAST_BEYOND <= 0.15 and not np.isin(act[FAST_BEYOND], fine).any()
+    np.testing.assert_array_equal(act[0.05], act[FAST_BEYOND])
+    np.testing.assert_array_equal(act[0.15], act[FAST_BEYOND])
+    assert np.isin(act[0.5], fine).sum() > 10  # the later switch does take fine moves (38 of these 4096)
 
 
 def test_a_border_running_off_the_image_is_centred_on_its_edge_in_view():
@@ -251,8 +268,9 @@ def test_the_sensor_lander_dead_reckons_below_the_full_view():
     action, _ = sensor_lander({**obs, "lidar": jnp.asarray(high)}, stale, 0.1, render)
     assert int(action) == ACTION_IDS["ascend"]  # stale and low: climb to look again
     action, _ = sensor_lander({**obs, "lidar": jnp.asarray(high)}, memory, 0.1, render)
-    # fresh: guidance on the reckoned offset, which the relative velocity (0.5 m/s along the nose) carries past the pad
-    assert int(action) == ACTION_IDS["back_slow"]
+    # fresh: guidance on the reckoned offset, which the relative velocity (0.5 m/s along the nose) carries 0.3 m past
+    # the pad in the guidance's 0.6 s lead: beyond FAST_BEYOND, a coarse move back
+    assert int(action) == ACTION_IDS["back"]
 
 
 def test_the_guidance_grid_counts_pairs_and_picks_the_most_landings(load_script):

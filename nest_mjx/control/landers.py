@@ -69,7 +69,8 @@ def twist_command(action: jax.Array, yaw: jax.Array) -> TwistCommand:
 STAND_HEIGHT = 0.1  # m: the UAV's centre above the pad with its feet on it (QuadrotorParams feet)
 LEAD_S = 0.6  # s: the offset is judged where it will be, given the relative velocity (the velocity loop's lag)
 # m of predicted offset along an axis: coarse moves beyond, fine moves within; chosen by `bench/guidance_grid.py` on
-# 1000 rough trials (bench/results/h100-guidance-grid: 0.1 lands 904 of 1000 inside a 0.05-0.5 grid, 0.5 722)
+# 1000 rough trials (bench/results/h100-guidance-grid: 0.1 lands 904 of 1000 inside a 0.05-0.5 grid, 0.5 722). A move
+# comes only outside the alignment cone (0.15 m and more), so any switch up to 0.15 m, this one, makes every move coarse
 FAST_BEYOND = 0.1
 FLARE_HEIGHT = 1.0  # m of feet above the pad: below it, descend slowly
 TOUCHDOWN_LIMIT = 0.8  # m/s: descend slowly only while its speed plus the pad's climb rate stay below this
@@ -92,7 +93,8 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     predicted offset along the axis (`bench/guidance_grid.py` scores other values).
 
     Move over the pad (the axis with the larger predicted offset first, coarse far away,
-    fine near), descend once within a cone of tolerance (0.15 m + 10 % of the height), fast
+    fine near: with a switch above the cone's 0.15 m only), descend once within a cone of tolerance (0.15 m + 10 % of
+    the height), fast
     down to `FLARE_HEIGHT` and slowly below it, holding instead while the pad climbs so
     fast that a slow descent would touch down harder than `TOUCHDOWN_LIMIT`. Within
     `COMMIT_HEIGHT` over the pad's middle, and on the pad, it commits: it descends whatever

@@ -21,7 +21,7 @@ velocity (3), attitude quaternion (4, w first) and body rates (3).
 Info (training-only ground truth and bookkeeping): `truth` (`pad_offset` pad centre
 minus UAV centre and `rel_vel` UAV minus pad velocity, both in the UAV's true heading
 frame; `pad_vel` world; `distance` to the standing point over the pad), `teacher` (the
-scripted lander's action on that truth: a label for training aids), `degradation`
+scripted lander's action on that truth, its switch `TEACHER_FAST_BEYOND`: a label for training aids), `degradation`
 (the episode's draw), `pad_rays` (rays of each modality on the pad), `outcome`
 (`LandingOutcome`), `center_distance`, `mission_time`, `touchdown_speed`, `settle`, `time` (s
 since the start), `task_version`, `nonfinite` (sticky: the physics went non-finite in
@@ -83,6 +83,10 @@ HORIZONTAL_WEIGHT = 3.0  # the approach potential's weight on the horizontal off
 #: limits costs 8 of the landing's 10, a 0.4 m/s descent onto a still pad 0.64 (module docstring; chosen, not tuned)
 TOUCHDOWN_WEIGHT = 4.0
 OFFSET_WEIGHT = 4.0  # chosen like TOUCHDOWN_WEIGHT, not tuned: a touchdown at the rim costs 4 of the landing's 10
+#: the teacher's switch to coarse moves (m; `control.landers.FAST_BEYOND` is the references' 0.1): the shipped lander
+#: trained on 0.5; a retrain on 0.1 landed no more (bench/results/h100-fast-beyond-0.1, BENCHMARKS.md) and the CPU
+#: test's short training came 20 % closer on it against 40 % on 0.5: two values measured, not a grid
+TEACHER_FAST_BEYOND = 0.5
 _CRASHED = (LandingOutcome.CRASHED_WATER, LandingOutcome.CRASHED_HULL, LandingOutcome.CRASHED_TOUCHDOWN)
 
 
@@ -193,7 +197,8 @@ class NestLandingEnv(Env):
         monitor = sim.payload.monitor
         truth = self._truth(sim)
         return {
-            "rng": rng, "truth": truth, "teacher": scripted_lander(truth), "degradation": degradation, "pad_rays": pad_rays,
+            "rng": rng, "truth": truth, "teacher": scripted_lander(truth, TEACHER_FAST_BEYOND), "degradation": degradation,
+            "pad_rays": pad_rays,
             "outcome": monitor.outcome, "center_distance": monitor.center_distance, "mission_time": monitor.mission_time,
             "touchdown_speed": monitor.touchdown_speed, "settle": monitor.settle, "time": sim.payload.time,
             "task_version": jnp.asarray(self.task.version, jnp.int32), "nonfinite": nonfinite,
@@ -288,4 +293,5 @@ def approach_potential(truth: dict[str, jax.Array]) -> jax.Array:
 
 register_environment("nest_landing", NestLandingEnv)
 
-__all__ = ["HORIZONTAL_WEIGHT", "OFFSET_WEIGHT", "TOUCHDOWN_WEIGHT", "LandingState", "NestLandingEnv", "approach_potential", "landing_reward"]
+__all__ = ["HORIZONTAL_WEIGHT", "OFFSET_WEIGHT", "TEACHER_FAST_BEYOND", "TOUCHDOWN_WEIGHT", "LandingState", "NestLandingEnv",
+           "approach_potential", "landing_reward"]
