@@ -268,6 +268,8 @@ def _mission_record(deck: str, lander: str) -> dict:
     """The paper-trial `eval.py --json` record of a lander on a deck (the mission tables' rows)."""
     return json.loads(MISSION_ROW_RECORDS.get((deck, lander), MISSION_RECORDS / f"{deck}_{lander}.json").read_text())
 README_LANDED = {"classical": r"the classical lander lands {} of the 5", "scripted": r"the scripted reference {},"}
+#: the references with the guidance's switch at 0.1 (session 22, CPU): their rows of the same table, and README's counts
+SWITCH01_PAPER = ROOT / "bench" / "results" / "cpu-mission-paper-switch01"
 
 
 @pytest.mark.parametrize("deck, lander", sorted(MISSION_ROWS))
@@ -284,8 +286,20 @@ def test_the_mission_table_is_its_record(deck: str, lander: str) -> None:
     landed = [seas[s]["success"]["landed"] for s in PRESETS]
     values = [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
     _check("BENCHMARKS.md", pattern, landed + values)
-    if deck == "sac" and lander in README_LANDED:
-        _check("README.md", README_LANDED[lander].format(triple), landed)
+
+
+@pytest.mark.parametrize("lander", sorted(README_LANDED))
+def test_the_mission_rows_with_the_switch_at_01_are_their_records(lander: str) -> None:
+    """The 0.1-switch rows of the whole-mission table (as above) and README's landed counts of the references."""
+    record = json.loads((SWITCH01_PAPER / f"paper_{lander}.json").read_text())
+    assert (record["run"]["controller"], record["run"]["lander"]) == ("sac", lander)
+    seas = record["summary"]["sea_states"]
+    triple = r" / ".join([NUMBER] * 3)
+    pattern = rf"\| {lander} with the switch at 0.1 \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
+    landed = [seas[s]["success"]["landed"] for s in PRESETS]
+    values = [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
+    _check("BENCHMARKS.md", pattern, landed + values)
+    _check("README.md", README_LANDED[lander].format(triple), landed)
 
 
 def test_the_learned_landers_count_on_every_deck_is_its_records() -> None:
@@ -798,7 +812,7 @@ def test_the_switch_at_01_paragraphs_are_the_script_and_the_records(load_script)
         assert [printed[i] for i in range(len(printed)) if i % 3 != 2] == counts, (pattern, printed, counts)
         assert printed[2::3] == pytest.approx(p_values, rel=0.05), (pattern, printed, p_values)
     scripted = _eval_record(f"{SWITCH01}/mission1000_scripted.json.gz")["summary"]["sea_states"]["rough"]["outcomes"]
-    _check("BENCHMARKS.md", rf"\(rough: {NUMBER} hull strikes, {NUMBER} touchdowns outside the limits\), 2-7 s sooner",
+    _check("BENCHMARKS.md", rf"\(in rough seas {NUMBER} hull strikes and {NUMBER} touchdowns outside the limits\), 2-7 s sooner",
            [scripted["crashed_hull"], scripted["crashed_touchdown"]])
     learned = _eval_record(f"{SWITCH01}/mission1000_learned.json.gz")["summary"]["sea_states"]["rough"]["outcomes"]
     _check("BENCHMARKS.md", rf"of its {NUMBER} rough-sea failures {NUMBER} are touchdowns outside the limits",
@@ -816,6 +830,10 @@ def test_the_switch_at_01_paragraphs_are_the_script_and_the_records(load_script)
     untrained, trained = (float(x) for x in re.search(r"'untrained_m': ([0-9.]+), 'trained_m': ([0-9.]+)", cpu).groups())
     _check("BENCHMARKS.md", rf"brought the greedy lander from {NUMBER} m to {NUMBER} m of the pad \({NUMBER} % closer",
            [untrained, trained, 100 * (1 - trained / untrained)])
+    (row,) = json.loads((ROOT / "bench/results" / SWITCH01 / "cpu_short_training_teacher05.json").read_text())["rows"]
+    _check("BENCHMARKS.md", rf"on the 0.5 teacher, from {NUMBER} m to {NUMBER} m \({NUMBER} % closer; commit `05103e6`, the "
+           rf"same command, {NUMBER} s", [row["untrained_m"], row["trained_m"], 100 * (1 - row["trained_m"] / row["untrained_m"]),
+                                         row["seconds"]])
 
 
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:
