@@ -9,8 +9,8 @@ Each value flies the same trials (eval.py's `--trials N` seas for N = `--per-sea
 state in `--seas`) with the scripted lander on ground truth (or `--lander classical` on its sensors), and prints per
 sea state: landed, the other outcomes, the landed trials' mean centre distance and mission time, and the paired count
 against the shipped value (trials only this value lands : trials only the shipped value lands). The best value
-lands the most trials over every sea state asked (ties: the shorter mean mission time); the script says whether the
-grid brackets it.
+lands the most trials over every sea state asked (ties: the shorter mean mission time, then the shipped value: every
+switch up to the alignment cone's 0.15 m flies alike); the script says whether the grid brackets it.
 Why this constant: on rough seas the pad sways at 0.3-0.5 m/s, faster than the fine moves (0.3 m/s), and with the
 switch at its first value, 0.5 m of predicted offset, coarse moves came only when the UAV was at the pad's rim
 (`bench/landing_failure.py --trial 2018`); the GPU grid above chose 0.1.
@@ -60,7 +60,7 @@ def summary(cells: dict[float, dict[str, list]], seas: list[str], first: int, sh
             rows.append(f"| {value:g} | {sea} | {int(landed[block].sum())}/{first} | {others or '-'} | "
                         f"{mean(cell['center_distance_m']):.3f} | {mean(cell['time_s']):.1f} | "
                         f"{int(np.sum(landed[block] & ~base[block]))}:{int(np.sum(base[block] & ~landed[block]))} |")
-        score[value] = (int(landed.sum()), -float(np.mean(time[landed])) if landed.any() else -np.inf)
+        score[value] = (int(landed.sum()), -float(np.mean(time[landed])) if landed.any() else -np.inf, value == shipped)
     return rows, max(score, key=score.get)
 
 

@@ -290,3 +290,4 @@ def test_the_guidance_grid_counts_pairs_and_picks_the_most_landings(load_script)
                     "| 0.5 | moderate | 1/2 | crashed_touchdown 1 | 0.100 | 12.0 | 0:0 |",
                     "| 0.5 | rough | 1/2 | crashed_hull 1 | 0.200 | 16.0 | 0:0 |"]
     assert best == 0.25
+    assert summary({0.05: cells[0.25], 0.1: cells[0.25], 0.5: cells[0.5]}, ["moderate", "rough"], 2, 0.1)[1] == 0.1  # a tie

@@ -93,8 +93,8 @@ def guidance(offset: jax.Array, rel_vel: jax.Array, height: jax.Array, pad_climb
     predicted offset along the axis (`bench/guidance_grid.py` scores other values).
 
     Move over the pad (the axis with the larger predicted offset first, coarse far away,
-    fine near: with a switch above the cone's 0.15 m only), descend once within a cone of tolerance (0.15 m + 10 % of
-    the height), fast
+    fine near, which only a switch above the cone's 0.15 m leaves), descend once within a
+    cone of tolerance (0.15 m + 10 % of the height), fast
     down to `FLARE_HEIGHT` and slowly below it, holding instead while the pad climbs so
     fast that a slow descent would touch down harder than `TOUCHDOWN_LIMIT`. Within
     `COMMIT_HEIGHT` over the pad's middle, and on the pad, it commits: it descends whatever
