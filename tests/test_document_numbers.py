@@ -836,6 +836,26 @@ def test_the_switch_at_01_paragraphs_are_the_script_and_the_records(load_script)
                                          row["seconds"]])
 
 
+def test_the_touchdown_breakdown_table_is_what_the_script_prints(load_script) -> None:
+    """BENCHMARKS.md's rough-sea touchdown breakdown: bench/touchdown_breakdown.py's rows of the six 1000-trial
+    records, verbatim, and the counts its paragraph quotes."""
+    bench = load_script("bench/touchdown_breakdown.py", "touchdown_breakdown_for_docs")
+    counts = {}
+    for folder in (MISSION1000, SWITCH01):
+        for lander in ("learned", "classical", "scripted"):
+            record = _eval_record(f"{folder}/mission1000_{lander}.json.gz")
+            rough = [t for t in record["trials"] if t["wind_speed"] == 6.0]
+            counts[folder, lander] = bench.breakdown(rough, record["run"]["task"])
+            printed = bench.row(f"{lander} ({folder}/mission1000_{lander}.json.gz)", counts[folder, lander])
+            assert printed in (ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines(), printed
+    shipped, retrain = counts[MISSION1000, "learned"], counts[SWITCH01, "learned"]
+    off_pad = sorted(counts[folder, "classical"]["off_pad"] for folder in (MISSION1000, SWITCH01))
+    _check("BENCHMARKS.md", rf"too fast across the pad\*\*: {NUMBER} of {NUMBER} for the shipped lander,\s+{NUMBER} of "
+           rf"{NUMBER} for the retrain, where the classical lander's are mostly off the pad \({NUMBER}-{NUMBER} with",
+           [shipped["too_fast_across"], shipped["crashed_touchdown"], retrain["too_fast_across"],
+            retrain["crashed_touchdown"], *off_pad])
+
+
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:
     """The 200-trial sentence on one modality forced out: each run's landed % per sea state."""
     values = []

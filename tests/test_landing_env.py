@@ -273,6 +273,24 @@ def test_the_sensor_lander_dead_reckons_below_the_full_view():
     assert int(action) == ACTION_IDS["back"]
 
 
+def test_the_touchdown_breakdown_splits_by_the_first_limit_broken(load_script):
+    """bench/touchdown_breakdown.py: a crashed touchdown counts once, under the first rule of the task it broke."""
+    bench = load_script("bench/touchdown_breakdown.py", "touchdown_breakdown_for_test")
+    task = {"touchdown_vertical": 1.0, "touchdown_horizontal": 0.5}
+    def trial(outcome: str, down: float, across: float, feet: float) -> dict:
+        return {"outcome": outcome, "touchdown_vertical_mps": down, "touchdown_horizontal_mps": across,
+                "settle_feet_on_pad": feet}
+    trials = [trial("crashed_touchdown", 1.2, 0.7, float("nan")),  # too fast down (and across: down comes first)
+              trial("crashed_touchdown", 0.4, 0.6, float("nan")), trial("crashed_touchdown", 0.4, 0.3, 0.0),
+              trial("crashed_touchdown", 0.4, 0.3, 2.0), trial("crashed_touchdown", 0.4, 0.3, 4.0),
+              trial("landed", 0.2, 0.1, 4.0), trial("landed", 0.6, 0.3, 4.0), trial("crashed_hull", 2.0, 2.0, 0.0)]
+    counts = bench.breakdown(trials, task)
+    assert [counts[k] for k in ("crashed_touchdown", "too_fast_down", "too_fast_across", "off_pad", "partly_on_pad",
+                                "tipped", "landed")] == [5, 1, 1, 1, 1, 1, 2]
+    np.testing.assert_allclose(counts["landed_vertical_mps"], [0.4, 0.56])
+    assert bench.row("x", counts) == "| x | 5 | 1 | 1 | 1 | 1 | 1 | 0.40, 0.56 | 0.20, 0.28 |"
+
+
 def test_the_guidance_grid_counts_pairs_and_picks_the_most_landings(load_script):
     """bench/guidance_grid.py's table from known outcomes: landed per sea state, the other outcomes, the landed
     trials' means, the paired count against the shipped value, and the value that lands the most."""
