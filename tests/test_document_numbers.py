@@ -291,15 +291,41 @@ def test_the_mission_table_is_its_record(deck: str, lander: str) -> None:
 @pytest.mark.parametrize("lander", sorted(README_LANDED))
 def test_the_mission_rows_with_the_switch_at_01_are_their_records(lander: str) -> None:
     """The 0.1-switch rows of the whole-mission table (as above) and README's landed counts of the references."""
-    record = json.loads((SWITCH01_PAPER / f"paper_{lander}.json").read_text())
+    record = json.loads((SWITCH01_PAPER / f"sac_{lander}.json").read_text())
     assert (record["run"]["controller"], record["run"]["lander"]) == ("sac", lander)
+    _switch01_row_is_its_record(record, f"{lander} with the switch at 0.1")
+    landed = [record["summary"]["sea_states"][s]["success"]["landed"] for s in PRESETS]
+    _check("README.md", README_LANDED[lander].format(r" / ".join([NUMBER] * 3)), landed)
+
+
+def _switch01_row_is_its_record(record: dict, label: str) -> None:
+    """A whole-mission row `| label | landed of 5 | ... |` (center distance, time, Nest tilt) is its record's."""
     seas = record["summary"]["sea_states"]
     triple = r" / ".join([NUMBER] * 3)
-    pattern = rf"\| {lander} with the switch at 0.1 \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
-    landed = [seas[s]["success"]["landed"] for s in PRESETS]
+    pattern = rf"\| {re.escape(label)} \| {triple} of 5 \| [^|]+ \| {triple} \| {triple} \| {triple} \|"
     values = [seas[s][key]["mean"] for key in ("center_distance_m", "time_s", "mean_nest_tilt_deg") for s in PRESETS]
-    _check("BENCHMARKS.md", pattern, landed + values)
-    _check("README.md", README_LANDED[lander].format(triple), landed)
+    _check("BENCHMARKS.md", pattern, [seas[s]["success"]["landed"] for s in PRESETS] + values)
+
+
+@pytest.mark.parametrize("deck", ["locked", "pid", "feedforward", "pid_ff", "sac"])
+def test_the_every_deck_rows_with_the_switch_at_01_are_their_records(deck: str) -> None:
+    """The 0.1-switch every-deck table: each reference's row on the deck is its record's."""
+    for lander in ("scripted", "classical"):
+        record = json.loads((SWITCH01_PAPER / f"{deck}_{lander}.json").read_text())
+        assert (record["run"]["controller"], record["run"]["lander"], record["run"]["trials"]) == (deck, lander, "paper")
+        _switch01_row_is_its_record(record, f"{deck} deck, {lander} at 0.1")
+
+
+def test_the_every_deck_counts_with_the_switch_at_01_are_their_records() -> None:
+    """The sentence under the 0.1-switch every-deck table: landings of 15 per deck for both references."""
+    decks = ("locked", "pid", "feedforward", "pid_ff", "sac")
+    landed = {(deck, lander): sum(json.loads((SWITCH01_PAPER / f"{deck}_{lander}.json").read_text())["summary"]
+                                  ["sea_states"][s]["success"]["landed"] for s in PRESETS)
+              for deck in decks for lander in ("scripted", "classical")}
+    assert all(landed[deck, "scripted"] == 15 for deck in decks)  # "15 of 15 on every deck"
+    classical = [landed[deck, "classical"] for deck in decks]
+    _check("BENCHMARKS.md", rf"The classical lander lands {NUMBER}-{NUMBER} of 15 \(locked {NUMBER}, pid {NUMBER}, "
+           rf"feedforward {NUMBER}, pid_ff {NUMBER}, SAC {NUMBER}; with 0.5", [min(classical), max(classical), *classical])
 
 
 def test_the_learned_landers_count_on_every_deck_is_its_records() -> None:
