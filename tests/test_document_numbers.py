@@ -876,10 +876,11 @@ def test_the_touchdown_breakdown_table_is_what_the_script_prints(load_script) ->
             assert printed in (ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines(), printed
     shipped, retrain = counts[MISSION1000, "learned"], counts[SWITCH01, "learned"]
     off_pad = sorted(counts[folder, "classical"]["off_pad"] for folder in (MISSION1000, SWITCH01))
-    _check("BENCHMARKS.md", rf"too fast across the pad\*\*: {NUMBER} of {NUMBER} for the shipped lander,\s+{NUMBER} of "
-           rf"{NUMBER} for the retrain, where the classical lander's are mostly off the pad \({NUMBER}-{NUMBER} with",
+    _check("BENCHMARKS.md", rf"too fast across the pad\*\*: {NUMBER} of {NUMBER} for the shipped lander, {NUMBER} of "
+           rf"{NUMBER} for the retrain, where about half the classical lander's end off the pad \({NUMBER}-{NUMBER} with no "
+           rf"foot on it: its perception\) and the scripted reference with the switch at 0.1 has few \({NUMBER}\)",
            [shipped["too_fast_across"], shipped["crashed_touchdown"], retrain["too_fast_across"],
-            retrain["crashed_touchdown"], *off_pad])
+            retrain["crashed_touchdown"], *off_pad, counts[SWITCH01, "scripted"]["crashed_touchdown"]])
 
 
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:
