@@ -5,7 +5,7 @@
 # 4 x 110 s at most) needs a second call for what is left; the archive keeps what finished.
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
-#           decks degrade brax suite extreme notebooks warpinstall warpsim backendtrain guidancegrid cpupeer
+#           decks degrade brax suite extreme notebooks warpinstall warpsim backendtrain guidancegrid cpupeer padblind
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -113,6 +113,10 @@ for stage in $stages; do
                 --per-sea 1000 --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" \
                 --lander "${GRID_LANDER:-scripted}" --values ${GUIDANCE_VALUES:-0.05 0.15 0.25 0.5} \
                 --json "$out/guidance_grid_${GRID_LANDER:-scripted}.json" ;;
+        padblind)  # issue 14: the scripted lander blind to the pad's motion beside itself, MISSION_TRIALS (default 1000)
+            # rough trials, SAC deck (bench/pad_motion_blind.py: is the pad's unseen sway what fails a memoryless lander?)
+            step 590 pad_motion_blind env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 bench/pad_motion_blind.py \
+                --first "${MISSION_TRIALS:-1000}" --controller sac --weights "$policy" --json "$out/pad_motion_blind.json" ;;
         warpinstall)  # issue 16: warp-lang into /tmp/site from the pieces earlier calls stashed (bench/warp_wheel.sh)
             step 60 warp_install bash bench/warp_wheel.sh install ;;
         backendtrain)  # issue 16: the stabiliser's training run (as train) under each of BACKENDS (default "jax warp";

@@ -33,6 +33,7 @@ import numpy as np  # noqa: E402
 from eval import CONTROLLERS, REFERENCE_LANDERS, git_commit, policy_stabiliser  # noqa: E402
 from nest_mjx.control.landers import FAST_BEYOND  # noqa: E402
 from nest_mjx.evaluation import mission, report  # noqa: E402
+from nest_mjx.envs.landing import NestLandingEnv  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
 
 
@@ -64,28 +65,38 @@ def summary(cells: dict[float, dict[str, list]], seas: list[str], first: int, sh
     return rows, max(score, key=score.get)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--values", type=float, nargs="+", default=[0.05, 0.25, 0.5, FAST_BEYOND])
-    parser.add_argument("--seas", nargs="+", default=["rough"], choices=list(SEA_STATES))
+def add_trial_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options that pick the trials and the deck (shared with bench/pad_motion_blind.py)."""
     parser.add_argument("--per-sea", type=int, default=1000, help="N of eval.py --trials N, whose seas are flown")
     parser.add_argument("--first", type=int, default=32, help="trials flown of each sea state (the first of its block)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--controller", default="pid_ff", choices=CONTROLLERS)
-    parser.add_argument("--lander", default="scripted", choices=REFERENCE_LANDERS)
     parser.add_argument("--weights", default="weights/stabiliser.npz", help="--controller sac's policy")
     parser.add_argument("--json", help="write the trials, the command and the commit here")
-    args = parser.parse_args(argv)
+
+
+def deck_env(parser: argparse.ArgumentParser, args: argparse.Namespace) -> NestLandingEnv:
+    """The mission env on the asked deck, once `--first` is checked against `--per-sea`."""
     if not 1 <= args.first <= args.per_sea:
         parser.error(f"--first must be in 1..{args.per_sea}")
-    values = sorted(set(args.values) | {FAST_BEYOND})
-    commit, dirty = git_commit()
     stabiliser = args.controller
     if stabiliser == "sac":
         from agents.inference import Policy
 
         stabiliser = policy_stabiliser(Policy.load(args.weights))
-    env = mission.mission_env(stabiliser)
+    return mission.mission_env(stabiliser)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--values", type=float, nargs="+", default=[0.05, 0.25, 0.5, FAST_BEYOND])
+    parser.add_argument("--seas", nargs="+", default=["rough"], choices=list(SEA_STATES))
+    parser.add_argument("--lander", default="scripted", choices=REFERENCE_LANDERS)
+    add_trial_arguments(parser)
+    args = parser.parse_args(argv)
+    env = deck_env(parser, args)
+    values = sorted(set(args.values) | {FAST_BEYOND})
+    commit, dirty = git_commit()
     plan = report.random_plan(args.per_sea, args.seed)
     names = list(SEA_STATES)
     pick = np.concatenate([names.index(s) * args.per_sea + np.arange(args.first) for s in args.seas])

@@ -15,6 +15,7 @@ import functools
 import csv
 import gzip
 import json
+import math
 import re
 import subprocess
 import sys
@@ -881,6 +882,31 @@ def test_the_touchdown_breakdown_table_is_what_the_script_prints(load_script) ->
            rf"foot on it: its perception\) and the scripted reference with the switch at 0.1 has few \({NUMBER}\)",
            [shipped["too_fast_across"], shipped["crashed_touchdown"], retrain["too_fast_across"],
             retrain["crashed_touchdown"], *off_pad, counts[SWITCH01, "scripted"]["crashed_touchdown"]])
+
+
+def test_the_pad_motion_blind_what_if_is_its_record(load_script) -> None:
+    """BENCHMARKS.md's pad-motion-blind what-if: the rows bench/touchdown_breakdown.py makes of the record's trials,
+    verbatim, and the landed counts, the paired split with its exact p, and the landed across speeds quoted."""
+    bench = load_script("bench/touchdown_breakdown.py", "touchdown_breakdown_for_blind")
+    record = json.loads((ROOT / "bench/results/cpu-pad-motion-blind/pad_motion_blind.json").read_text())
+    assert (record["controller"], record["first"], record["per_sea"]) == ("pid_ff", 32, 1000)
+    lines = (ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines()
+    counts = {name: bench.breakdown(trials, record["task"]) for name, trials in record["trials"].items()}
+    for name, split in counts.items():
+        assert bench.row(name, split) in lines, bench.row(name, split)
+    scripted, blind = ([t["outcome"] == "landed" for t in record["trials"][n]] for n in ("scripted", "pad-motion-blind"))
+    blind_only = sum(b and not a for a, b in zip(scripted, blind))
+    scripted_only = sum(a and not b for a, b in zip(scripted, blind))
+    n, k = blind_only + scripted_only, min(blind_only, scripted_only)
+    p_value = min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
+    _check("BENCHMARKS.md", rf"it lands {NUMBER} of 32 against {NUMBER} \(paired {NUMBER} against {NUMBER}, McNemar p = "
+           rf"{NUMBER}\); all its extra failures are touchdowns \({NUMBER}, none for the scripted lander, whose {NUMBER} "
+           rf"failures are hull strikes\), and it lands moving faster across the pad \(median {NUMBER} against {NUMBER}",
+           [sum(blind), sum(scripted), blind_only, scripted_only, p_value, counts["pad-motion-blind"]["crashed_touchdown"],
+            len(scripted) - sum(scripted), counts["pad-motion-blind"]["landed_horizontal_mps"][0],
+            counts["scripted"]["landed_horizontal_mps"][0]])
+    assert counts["scripted"]["crashed_touchdown"] == 0
+    assert all(t["outcome"] in ("landed", "crashed_hull") for t in record["trials"]["scripted"])
 
 
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:

@@ -291,6 +291,21 @@ def test_the_touchdown_breakdown_splits_by_the_first_limit_broken(load_script):
     assert bench.row("x", counts) == "| x | 5 | 1 | 1 | 1 | 1 | 1 | 0.40, 0.56 | 0.20, 0.28 |"
 
 
+def test_the_pad_motion_blind_lander_flies_on_its_own_velocity(load_script):
+    """bench/pad_motion_blind.py's what-if lander: the true offset, but the UAV's own estimated velocity (heading
+    frame) for the relative one and no pad climb, whatever the truth says of the pad's motion."""
+    bench = load_script("bench/pad_motion_blind.py", "pad_motion_blind_for_test")
+    yaw = np.pi / 2  # nose to world +y: world (-0.3, 0.5) m/s is (0.5, 0.3) in the heading frame
+    nav = jnp.zeros(13).at[3:5].set(jnp.array([-0.3, 0.5])).at[6].set(np.cos(yaw / 2)).at[9].set(np.sin(yaw / 2))
+    truth = {"pad_offset": jnp.array([0.3, 0.0, -0.6]), "rel_vel": jnp.array([-1.0, 0.4, 0.0]),
+             "pad_vel": jnp.array([0.4, 0.2, 0.9])}
+    expected = guidance(jnp.array([0.3, 0.0]), jnp.array([0.5, 0.3]), jnp.asarray(0.5), jnp.zeros(()))
+    # 0.3 m ahead, closing at 0.5 m/s on its own velocity: aligned within the 0.6 s lead, so it descends (slowly: no
+    # climb is seen, though the pad rises at 0.9 m/s)
+    assert int(bench.blind_action(truth, nav)) == int(expected) == ACTION_IDS["descend_slow"]
+    assert int(scripted_lander(truth)) == ACTION_IDS["forward"]  # the truth: the pad pulls away at 1 m/s
+
+
 def test_the_guidance_grid_counts_pairs_and_picks_the_most_landings(load_script):
     """bench/guidance_grid.py's table from known outcomes: landed per sea state, the other outcomes, the landed
     trials' means, the paired count against the shipped value, and the value that lands the most."""
