@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 from bench.guidance_grid import add_trial_arguments, deck_env  # noqa: E402
 from bench.touchdown_breakdown import HEADER, breakdown, row  # noqa: E402
 from eval import git_commit  # noqa: E402
-from nest_mjx.control.landers import STAND_HEIGHT, guidance  # noqa: E402
+from nest_mjx.control.landers import STAND_HEIGHT, guidance, world_to_heading  # noqa: E402
 from nest_mjx.evaluation import mission, report  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
 from nest_mjx.rotations import rpy_from_quat  # noqa: E402
@@ -40,9 +40,7 @@ from nest_mjx.rotations import rpy_from_quat  # noqa: E402
 def blind_action(truth: Mapping[str, jax.Array], nav: jax.Array) -> jax.Array:
     """One env's guidance on the true offset, with the UAV's own estimated velocity (heading frame) for the relative
     one and no pad climb: the pad's motion left out."""
-    yaw = rpy_from_quat(nav[6:10])[2]
-    c, s = jnp.cos(yaw), jnp.sin(yaw)
-    own = jnp.stack([c * nav[3] + s * nav[4], -s * nav[3] + c * nav[4]])
+    own = world_to_heading(rpy_from_quat(nav[6:10])[2]) @ nav[3:5]
     offset = truth["pad_offset"]
     return guidance(offset[:2], own, -offset[2] - STAND_HEIGHT, jnp.zeros(()))
 

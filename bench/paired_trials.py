@@ -28,10 +28,15 @@ from nest_mjx.evaluation.metrics import summarise  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
 
 
-def load(path: Path) -> list[dict]:
-    """The trials of an `eval.py --json` record (gzipped where the name ends in .gz)."""
+def read_record(path: Path) -> dict:
+    """An `eval.py --json` record (gzipped where the name ends in .gz)."""
     data = path.read_bytes()
-    return json.loads(gzip.decompress(data) if path.suffix == ".gz" else data)["trials"]
+    return json.loads(gzip.decompress(data) if path.suffix == ".gz" else data)
+
+
+def load(path: Path) -> list[dict]:
+    """The trials of an `eval.py --json` record."""
+    return read_record(path)["trials"]
 
 
 def _check_same_trials(a: list[dict], b: list[dict]) -> None:

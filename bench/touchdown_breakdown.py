@@ -14,8 +14,6 @@ change.
 from __future__ import annotations
 
 import argparse
-import gzip
-import json
 import os
 import sys
 from pathlib import Path
@@ -24,6 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
+from bench.paired_trials import read_record  # noqa: E402
 from nest_mjx.evaluation.paper import SEA_STATES  # noqa: E402
 
 HEADER = ("| lander (record) | crashed at touchdown | too fast down | too fast across | then off the pad (no foot on it) "
@@ -69,8 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     wind = SEA_STATES[args.sea]
     print(f"{args.sea} seas, trials judged crashed_touchdown by the first limit broken\n\n{HEADER}")
     for path in args.records:
-        data = path.read_bytes()
-        record = json.loads(gzip.decompress(data) if path.suffix == ".gz" else data)
+        record = read_record(path)
         trials = [t for t in record["trials"] if t["wind_speed"] == wind]
         print(row(f"{record['run']['lander']} ({path.parent.name}/{path.name})", breakdown(trials, record["run"]["task"])))
     return 0

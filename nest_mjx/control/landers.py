@@ -202,6 +202,13 @@ def full_view_height(render: RenderConfig) -> float:
     return render.marker.border_half_side / math.tan(math.radians(0.5 * render.thermal.fov_deg))
 
 
+def world_to_heading(yaw: jax.Array) -> jax.Array:
+    """The (2, 2) rotation of a horizontal world vector into the heading frame of a UAV at `yaw` (rad): x along the
+    nose, y to port."""
+    c, s = jnp.cos(yaw), jnp.sin(yaw)
+    return jnp.array([[c, s], [-s, c]])
+
+
 def sensor_lander(
     obs: Mapping[str, jax.Array], memory: SensorLanderMemory, dt: float, render: RenderConfig,
     fast_beyond: float | jax.Array = FAST_BEYOND,
@@ -231,9 +238,7 @@ def sensor_lander(
     camera = height + STAND_HEIGHT
     found, offset = marker_offset(obs["thermal"], camera, render.thermal.fov_deg, render.marker.border_half_side)
     measured = found & (obs["mask"][1] > 0.0) & (camera >= full_view_height(render))
-    yaw = rpy_from_quat(obs["nav"][6:10])[2]
-    c, s = jnp.cos(yaw), jnp.sin(yaw)
-    to_heading = jnp.array([[c, s], [-s, c]])  # world -> heading frame (x along the nose, y to port)
+    to_heading = world_to_heading(rpy_from_quat(obs["nav"][6:10])[2])
     uav_vel = obs["nav"][3:5]
     closing = (memory.offset - offset) / dt  # the offset shrinks at the relative velocity (heading frame)
     pad_measured = 0.5 * (memory.uav_vel + uav_vel) - to_heading.T @ closing  # over the interval just flown
@@ -266,4 +271,5 @@ __all__ = [
     "sensor_lander_init",
     "vessel_offset",
     "twist_command",
+    "world_to_heading",
 ]
