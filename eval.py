@@ -364,14 +364,13 @@ def _first_line(err: BaseException) -> str:
 
 def learned_lander(lander):
     """A loaded learned lander as the mission's lander (`nest_mjx.evaluation.mission.Lander`): the object itself where
-    it has `init(n)` and `act(obs, memory)`, else its greedy JAX actor (`agents.jax_policy.lander_actor`), memoryless.
-    The only place the lander's agents code meets nest_mjx; AttributeError or ImportError where it is neither."""
+    it has `init(n)` and `act(obs, memory)`, else its greedy JAX lander (`agents.jax_policy.JaxLander`, its memory
+    carried). The only place the lander's agents code meets nest_mjx; AttributeError or ImportError where it is neither."""
     if all(callable(getattr(lander, name, None)) for name in ("init", "act")):
         return lander
-    from agents.jax_policy import lander_actor
-    from nest_mjx.evaluation.mission import MemorylessLander
+    from agents.jax_policy import JaxLander
 
-    return MemorylessLander(lander_actor(lander))
+    return JaxLander(lander)
 
 
 def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan, stabiliser, degrade: str,
@@ -394,7 +393,7 @@ def _fly(parser: OneLineParser, args: argparse.Namespace, plan: report.TrialPlan
             lander = learned_lander(learned)
         except (AttributeError, ImportError, KeyError, TypeError) as err:
             parser.error("--lander: the learned lander is no lander (init(n), act(obs, memory)) nor one "
-                         f"agents.jax_policy.lander_actor runs: {_first_line(err)}")
+                         f"agents.jax_policy.JaxLander runs: {_first_line(err)}")
     results = mission.run_missions(env, lander, plan.wind_speed, plan.wind_direction_deg, plan.seeds, **extra)
     landing = report.Landing(
         outcome=mission.outcome_names(results["outcome"], results["nonfinite"]),

@@ -3,7 +3,9 @@
 `--agent stabiliser|lander|all` (default all). `all` trains the stabiliser, then the lander
 on it, in one run folder (default runs/<sea>-<time>) holding a complete run folder for each,
 stabiliser/ and lander/; `--resume` of it continues whichever is unfinished. `--agent lander`
-lands on `--stabiliser PATH` (default the shipped weights/stabiliser.npz). Each agent's run
+lands on `--stabiliser PATH` (default the shipped weights/stabiliser.npz); `--memory on` gives the
+lander the previous decision's latent as one more token (default off: the shipped lander's;
+BENCHMARKS.md, "A memory for the lander"). Each agent's run
 folder (default runs/<agent>-<sea>-<time>): config.json, metrics.csv,
 log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
 logged; `--resume DIR` continues it exactly, row for row and bit for bit, also after a kill,
@@ -163,7 +165,9 @@ def stabiliser_recipe(settings: dict) -> Recipe:
 def lander_recipe(settings: dict) -> Recipe:
     """The PPO lander on `nest_landing` over the deck the stabiliser file `settings["stabiliser"]` holds level."""
     from agents.export import lander_policy
+    from agents.fusion import FusionConfig
     from agents.inference import Policy
+    from agents.lander_inference import LanderSpec
     from agents.ppo import PPOConfig
     from eval import policy_stabiliser
     from agents.ppo_train import PPOTrainConfig, make_train
@@ -177,7 +181,8 @@ def lander_recipe(settings: dict) -> Recipe:
     config = PPOTrainConfig(
         num_envs=envs, rollout_steps=rollout, total_env_steps=settings["steps"], seed=settings["seed"],
         ppo=PPOConfig(minibatches=8 if wide else 4, imitation_steps=max(1, int(IMITATION_SHARE * settings["steps"])),
-                      imitation_floor=0.1 if wide else 1.0),
+                      imitation_floor=0.1 if wide else 1.0,
+                      fusion=FusionConfig(spec=LanderSpec(memory=int(settings.get("memory", "off") == "on")))),
     )
     stabiliser = policy_stabiliser(Policy.load(settings["stabiliser"]))
     env = LandingAutoReset(NestLandingEnv(sea=settings["sea"], stabiliser=stabiliser, suite=settings["suite"],
@@ -212,7 +217,8 @@ RECIPES = {"stabiliser": stabiliser_recipe, "lander": lander_recipe}
 SEAS = ("calm", "moderate", "rough", "mixed")
 CHECKPOINT_SECONDS = 120.0  # default wall time between checkpoints (the replay buffer makes them large)
 #: a run keeps them; --resume may only repeat them
-RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "base", "residual_scale", "stabiliser")
+RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "base", "residual_scale", "stabiliser",
+                  "memory")
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SHIPPED_STABILISER = os.path.join(ROOT, "weights", "stabiliser.npz")
 AGENT_CHOICES = (*AGENTS, "all")
@@ -245,6 +251,9 @@ def _parser() -> OneLineParser:
                         help="with --base: the residual's reach, its action in [-1, 1] times S added to the base's "
                         "command in [-1, 1] (default 0.25, nest_mjx.envs.stabiliser.RESIDUAL_SCALE; --resume keeps "
                         "the run's own)")
+    parser.add_argument("--memory", choices=("on", "off"),
+                        help="the lander's memory: the previous decision's latent as one more token (default off; "
+                        "--resume keeps the run's own)")
     parser.add_argument("--backend", choices=BACKEND_NAMES, help=BACKEND_HELP)
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
@@ -271,6 +280,8 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
     with open(config_path, encoding="utf-8") as f:
         recorded = json.load(f)
     recorded.setdefault("agent", "stabiliser")  # a run from before --agent: the stabiliser's
+    if recorded["agent"] == "lander":
+        recorded.setdefault("memory", "off")  # a run from before --memory: memoryless, the only lander then
     if recorded["agent"] == "stabiliser":
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
         recorded.setdefault("learn_after", 0.0)  # a run from before --learn-after learned from every step
@@ -290,6 +301,8 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
                      f"{jax.device_count()}; resume it on {recorded['devices']} (CUDA_VISIBLE_DEVICES)")
     for flag in RECORDED_FLAGS:  # silently ignored otherwise: the run goes on with its own
         given = getattr(args, flag)
+        if flag == "memory" and recorded["agent"] == "stabiliser" and os.path.abspath(folder) != os.path.abspath(args.resume):
+            continue  # the lander's, given to a resumed `all`: its lander's folder checks it
         if given is not None and given != recorded.get(flag):
             name = flag.replace("_", "-")
             why = f"trains with {recorded[flag]!r}" if flag in recorded else f"({recorded['agent']}) takes no --{name}"
@@ -324,7 +337,8 @@ def _new_settings(agent: str, args: argparse.Namespace, parser: OneLineParser, f
         return common | residual | {"episode_steps": EPISODE_STEPS, "sensors": args.sensors or "as-built",
                                     "learn_after": learn_after, "base": args.base or "none",
                                     "device": jax.devices()[0].device_kind}
-    return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "device": jax.devices()[0].device_kind}
+    return common | {"stabiliser": stabiliser, "suite": LANDER_SUITE, "memory": args.memory or "off",
+                     "device": jax.devices()[0].device_kind}
 
 
 def _backend(name: str, parser: OneLineParser) -> str:
@@ -360,6 +374,8 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
         parser.error(f"--learn-after {args.learn_after:g} is the stabiliser's; the lander learns from every decision")
     if args.base is not None and args.agent == "lander":
         parser.error(f"--base {args.base} is the stabiliser's; the lander lands on --stabiliser's policy file")
+    if args.memory is not None and args.agent == "stabiliser":
+        parser.error(f"--memory {args.memory} is the lander's; the stabiliser is an MLP on each observation")
     if args.residual_scale is not None and args.agent == "lander":
         parser.error(f"--residual-scale {args.residual_scale:g} is the stabiliser's residual's reach")
     if args.residual_scale is not None and not args.resume and args.base in (None, "none"):

@@ -9,12 +9,15 @@ Parameters: {"encoder": the exported weights (a flat dict, the file's names),
 - the value head reads the latent and the env's privileged truth (an asymmetric critic,
   Pinto et al. 2018: the pad's offset and velocities, the distance, the episode time);
 - the auxiliary head predicts from the latent alone whether each modality sees the pad
-  (3 logits) and the pad's offset in the heading frame (3, m / `AUX_OFFSET_SCALE`):
-  the paper's perception module is a detector, and this makes the latent carry one.
+  (3 logits), the pad's offset in the heading frame (3, m / `AUX_OFFSET_SCALE`) and the
+  UAV's velocity relative to the pad there (3, m/s / `AUX_VELOCITY_SCALE`; a lander with
+  memory only): the paper's perception module is a detector, and this makes the latent
+  carry one; the velocity is what only the memory token (the previous latent) can tell,
+  so it makes the latent carry the pad's motion too.
 
 Init: LeCun-uniform weights (`agents.networks`), zero biases, unit LayerNorm gains,
-position and modality embeddings N(0, 0.02); the policy head's last layer is scaled down
-(`networks.HEAD_SCALE`) so an untrained lander starts near uniform over the actions.
+position and modality embeddings N(0, 0.02), the memory's embedding zero (`fusion_init`);
+the policy head's last layer is scaled down (`networks.HEAD_SCALE`) so an untrained lander starts near uniform over the actions.
 """
 
 from __future__ import annotations
@@ -26,14 +29,15 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from agents.lander_inference import LanderSpec, lander_latent, policy_head, weight_shapes
+from agents.lander_inference import LanderSpec, lander_latent, memory_size, policy_head, weight_shapes
 from agents.networks import HEAD_SCALE, mlp_apply, mlp_init
 
 Array = jax.Array
 Params = dict[str, Any]
 
-AUX_OUTPUTS = 6  # per modality "sees the pad" logits (3) and the pad's offset (3)
+AUX_OUTPUTS = 6  # per modality "sees the pad" logits (3), the pad's offset (3); with memory 3 more (`aux_outputs`)
 AUX_OFFSET_SCALE = 5.0  # m: the offset target is divided by this (starts lie 2-8 m out, 6-12 m up)
+AUX_VELOCITY_SCALE = 1.0  # m/s: the relative velocity's target is divided by this (the fast moves are 1 m/s)
 EMBED_STD = 0.02
 
 
@@ -49,6 +53,16 @@ class FusionConfig:
     critic_hidden: tuple[int, ...] = (64, 64)
     privileged_dim: int = 11
 
+    @property
+    def aux_outputs(self) -> int:
+        """The auxiliary head's outputs: `AUX_OUTPUTS`, and the relative velocity's 3 with memory."""
+        return AUX_OUTPUTS + 3 * self.spec.memory
+
+    @property
+    def memory_size(self) -> int:
+        """The lander's memory per env (`agents.lander_inference.memory_size`)."""
+        return memory_size(self.spec, self.width)
+
 
 def fusion_init(key: Array, action_count: int, config: FusionConfig = FusionConfig()) -> Params:
     """Fresh parameters for `action_count` discrete actions."""
@@ -61,7 +75,9 @@ def fusion_init(key: Array, action_count: int, config: FusionConfig = FusionConf
             return jnp.ones(shape, jnp.float32)
         if name.startswith(("pos_", "modality")):
             return EMBED_STD * jax.random.normal(keys[name], shape, jnp.float32)
-        if len(shape) == 1:
+        if len(shape) == 1 or name == "embed_memory_w":
+            # the memory's embedding starts at zero (a constant token), so a fresh lander is the memoryless one and
+            # learns what to recall: the gradient reaches it through the remembered latent (a "zero convolution")
             return jnp.zeros(shape, jnp.float32)
         scale = HEAD_SCALE if name == "policy_w2" else 1.0
         limit = scale * (3.0 / shape[0]) ** 0.5
@@ -70,7 +86,7 @@ def fusion_init(key: Array, action_count: int, config: FusionConfig = FusionConf
     return {
         "encoder": {name: init(name, shape) for name, shape in shapes.items()},
         "value": mlp_init(k_value, (config.width + config.privileged_dim, *config.critic_hidden, 1)),
-        "aux": mlp_init(k_aux, (config.width, config.width, AUX_OUTPUTS)),
+        "aux": mlp_init(k_aux, (config.width, config.width, config.aux_outputs)),
     }
 
 
@@ -79,10 +95,12 @@ def encoder_weights(params: Params, nav_mean: Array, nav_std: Array) -> dict[str
     return params["encoder"] | {"nav_mean": nav_mean, "nav_std": nav_std}
 
 
-def latent(params: Params, obs: Mapping[str, Array], nav_mean: Array, nav_std: Array, config: FusionConfig) -> Array:
-    """The fused latent (..., width) of a (batched) `nest_landing` observation."""
+def latent(params: Params, obs: Mapping[str, Array], memory: Array, nav_mean: Array, nav_std: Array,
+           config: FusionConfig) -> Array:
+    """The fused latent (..., width) of a (batched) `nest_landing` observation and the lander's memory (the previous
+    decision's latent, zeros at an episode's first; (..., 0) for a memoryless lander): also the next memory."""
     with jax.default_matmul_precision("highest"):
-        return lander_latent(encoder_weights(params, nav_mean, nav_std), obs, config.spec, jnp)
+        return lander_latent(encoder_weights(params, nav_mean, nav_std), obs, memory, config.spec, jnp)
 
 
 def heads(params: Params, z: Array, privileged: Array) -> tuple[Array, Array, Array]:
@@ -101,5 +119,5 @@ def privileged_features(truth: Mapping[str, Array], time: Array) -> Array:
     ).astype(jnp.float32)
 
 
-__all__ = ["AUX_OFFSET_SCALE", "AUX_OUTPUTS", "FusionConfig", "encoder_weights", "fusion_init", "heads", "latent",
-           "privileged_features"]
+__all__ = ["AUX_OFFSET_SCALE", "AUX_OUTPUTS", "AUX_VELOCITY_SCALE", "FusionConfig", "encoder_weights", "fusion_init",
+           "heads", "latent", "privileged_features"]

@@ -11,7 +11,7 @@ actions match the numpy policy to ~1e-6 (tests/test_inference_numpy_only.py).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import jax
@@ -19,7 +19,7 @@ import jax.numpy as jnp
 
 from agents.networks import ACTIVATIONS
 from agents.inference import Policy, base_command
-from agents.lander_inference import LanderPolicy, LanderSpec, lander_logits
+from agents.lander_inference import LanderPolicy, LanderSpec, lander_step
 
 
 class PolicyParams(NamedTuple):
@@ -72,16 +72,29 @@ def policy_step(params: PolicyParams, obs: jax.Array, memory: jax.Array, activat
         return base_command(jnp, params.base, obs, memory, action)
 
 
-def lander_action(params: Mapping[str, jax.Array], obs: Mapping[str, jax.Array], spec: LanderSpec) -> jax.Array:
-    """The greedy action ids (...) of a lander file's weights (as jax arrays) for (batched) observations, full float32."""
+def lander_action(params: Mapping[str, jax.Array], obs: Mapping[str, jax.Array], memory: jax.Array, spec: LanderSpec
+                  ) -> tuple[jax.Array, jax.Array]:
+    """(greedy action ids (...), next memory) of a lander file's weights (as jax arrays) for (batched) observations
+    and the memory the previous decision left, full float32 (`agents.lander_inference.lander_step`)."""
     with jax.default_matmul_precision("highest"):
-        return jnp.argmax(lander_logits(params, obs, spec, jnp), axis=-1).astype(jnp.int32)
+        logits, memory = lander_step(params, obs, memory, spec, jnp)
+    return jnp.argmax(logits, axis=-1).astype(jnp.int32), memory
 
 
-def lander_actor(lander: LanderPolicy) -> Callable[[Mapping[str, jax.Array]], jax.Array]:
-    """The lander file's greedy action ids (...) for (batched) `nest_landing` observations, jittable, full float32."""
-    params = {k: jnp.asarray(v) for k, v in lander.params.items()}
-    return lambda obs: lander_action(params, obs, lander.spec)
+class JaxLander:
+    """A lander file as the mission's lander (`nest_mjx.evaluation.mission.Lander`: `init(n)`, `act(obs, memory)`):
+    greedy, jittable, full float32, each trial's memory carried from one decision to the next; hashed by identity."""
+
+    def __init__(self, lander: LanderPolicy) -> None:
+        self.params = {k: jnp.asarray(v) for k, v in lander.params.items()}
+        self.spec, self.memory_size = lander.spec, lander.memory_size
+
+    def init(self, n: int) -> jax.Array:
+        """Every trial's memory before its first decision."""
+        return jnp.zeros((n, self.memory_size), jnp.float32)
+
+    def act(self, obs: Mapping[str, jax.Array], memory: jax.Array) -> tuple[jax.Array, jax.Array]:
+        return lander_action(self.params, obs, memory, self.spec)
 
 
-__all__ = ["PolicyParams", "apply_policy", "lander_action", "lander_actor", "policy_params", "policy_step"]
+__all__ = ["JaxLander", "PolicyParams", "apply_policy", "lander_action", "policy_params", "policy_step"]

@@ -1,21 +1,26 @@
 """The learned lander's policy file (.npz): its format, validation, and its forward pass for numpy or jax.numpy.
 
 This module imports numpy and the standard library only, so a UAV can run the lander
-without JAX. The forward pass (`lander_logits`) is written once over an array module
+without JAX. The forward pass (`lander_step`) is written once over an array module
 `xp`: numpy here (`LanderPolicy`), jax.numpy in training and evaluation
 (`agents.fusion`), so the deployed lander is the trained one by construction.
 
 The network: each modality's image cut into patches (`patches`), each patch embedded
 linearly plus a position and a modality embedding; one token for the UAV's own
-navigation state (normalised); pre-LayerNorm Transformer layers in which a dropped
-modality's tokens are masked out of attention as keys and out of the pooled latent (so
-whatever its pixels hold changes nothing); the masked mean of the tokens, LayerNorm'd,
-is the latent; a two-layer head gives one logit per discrete action
-(`nest_mjx.control.landers.ACTIONS`), the deployed action being the largest.
+navigation state (normalised); with `LanderSpec.memory` on, one more token for the
+lander's memory: the previous decision's latent (zeros at the first decision), so that
+the policy can see how the pad moves between two frames, which one frame cannot show
+(the pad's sway is most of a rough-sea touchdown's speed across it); pre-LayerNorm
+Transformer layers in which a dropped modality's tokens are masked out of attention as
+keys and out of the pooled latent (so whatever its pixels hold changes nothing); the
+masked mean of the tokens, LayerNorm'd, is the latent (and the next memory); a two-layer
+head gives one logit per discrete action (`nest_mjx.control.landers.ACTIONS`), the
+deployed action being the largest.
 
-Keys (kind "lander", LANDER_FORMAT_VERSION 1): the scalars of `LanderSpec`
+Keys (kind "lander", LANDER_FORMAT_VERSION 2): the scalars of `LanderSpec`
 (`patch_rgb`, `patch_thermal`, `patch_lidar` (2,) int, `heads`, `lidar_scale`,
-`nav_clip`), `nav_mean` / `nav_std` (13,), and the weights named in `_weight_shapes`.
+`nav_clip`, `memory`), `nav_mean` / `nav_std` (13,), and the weights named in
+`weight_shapes`. A version 1 file (no `memory`) is read as a memoryless lander.
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-LANDER_FORMAT_VERSION = 1
+LANDER_FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)  # 1: before the memory token (read with memory = 0)
 MODALITIES = ("rgb", "thermal", "lidar")  # token groups in this order, then the navigation token
 MASKED_LOGIT = -1e9  # an attention logit toward a dropped modality's token
 LAYER_NORM_EPS = 1e-5
@@ -47,6 +53,7 @@ class LanderSpec:
     heads: int = 2
     lidar_scale: float = 0.05  # 1/m: ranges to O(1) (0 stays "no return")
     nav_clip: float = 5.0  # normalised navigation state clipped to +-this
+    memory: int = 0  # 1: the previous decision's latent is a token (a recurrent lander: train.py --memory on)
 
     def patch(self, modality: str) -> tuple[int, int]:
         return getattr(self, f"patch_{modality}")
@@ -85,8 +92,10 @@ def _softmax(x: Any, xp: Any) -> Any:
     return e / e.sum(axis=-1, keepdims=True)
 
 
-def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec, xp: Any) -> tuple[Any, Any]:
-    """(tokens (..., T, D), key mask (..., T) bool): every modality's patch tokens, then the navigation token."""
+def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec: LanderSpec, xp: Any
+                  ) -> tuple[Any, Any]:
+    """(tokens (..., T, D), key mask (..., T) bool): every modality's patch tokens, the navigation token, then (with
+    `spec.memory`) the memory token of `memory` (..., D), the previous latent."""
     tokens, masks = [], []
     for i, name in enumerate(MODALITIES):
         image = obs[name] if name == "rgb" else obs[name][..., None]
@@ -99,6 +108,10 @@ def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec
     nav = xp.clip((obs["nav"] - p["nav_mean"]) / p["nav_std"], -spec.nav_clip, spec.nav_clip)
     tokens.append((nav @ p["embed_nav_w"] + p["embed_nav_b"] + p["modality"][len(MODALITIES)])[..., None, :])
     masks.append(xp.ones(nav.shape[:-1] + (1,), bool))
+    if spec.memory:
+        recalled = memory @ p["embed_memory_w"] + p["embed_memory_b"] + p["modality"][len(MODALITIES) + 1]
+        tokens.append(recalled[..., None, :])
+        masks.append(xp.ones(nav.shape[:-1] + (1,), bool))
     return xp.concatenate(tokens, axis=-2), xp.concatenate(masks, axis=-1)
 
 
@@ -118,9 +131,15 @@ def layer_count(p: Mapping[str, Any]) -> int:
     return sum(1 for key in p if key.endswith("_wqkv"))
 
 
-def lander_latent(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec, xp: Any) -> Any:
-    """The fused latent (..., D): pre-LN Transformer layers, then the masked mean of the tokens, LayerNorm'd."""
-    x, key_mask = lander_tokens(p, obs, spec, xp)
+def memory_size(spec: LanderSpec, width: int) -> int:
+    """The length of the lander's memory: the latent's width with `spec.memory`, else 0."""
+    return width if spec.memory else 0
+
+
+def lander_latent(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec: LanderSpec, xp: Any) -> Any:
+    """The fused latent (..., D), which is also the next decision's memory: pre-LN Transformer layers, then the masked
+    mean of the tokens, LayerNorm'd. `memory` (..., `memory_size`): the previous latent, zeros at the first decision."""
+    x, key_mask = lander_tokens(p, obs, memory, spec, xp)
     for i in range(layer_count(p)):
         x = x + _attention(p, i, _layer_norm(x, p[f"l{i}_ln1_g"], p[f"l{i}_ln1_b"], xp), key_mask, spec.heads, xp)
         h = _layer_norm(x, p[f"l{i}_ln2_g"], p[f"l{i}_ln2_b"], xp)
@@ -135,18 +154,23 @@ def policy_head(p: Mapping[str, Any], latent: Any, xp: Any) -> Any:
     return _silu(latent @ p["policy_w1"] + p["policy_b1"], xp) @ p["policy_w2"] + p["policy_b2"]
 
 
-def lander_logits(p: Mapping[str, Any], obs: Mapping[str, Any], spec: LanderSpec, xp: Any) -> Any:
-    """The lander's action logits (..., A) for an observation dict of `nest_landing` (batched or not)."""
-    return policy_head(p, lander_latent(p, obs, spec, xp), xp)
+def lander_step(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec: LanderSpec, xp: Any
+                ) -> tuple[Any, Any]:
+    """(action logits (..., A), next memory) for an observation dict of `nest_landing` (batched or not) and the
+    memory the previous decision left (zeros (..., `memory_size`) at the first)."""
+    z = lander_latent(p, obs, memory, spec, xp)
+    return policy_head(p, z, xp), z if spec.memory else memory
 
 
 def weight_shapes(spec: LanderSpec, width: int, mlp: int, layers: int, actions: int) -> dict[str, tuple[int, ...]]:
     """Every weight's shape for a network of these sizes (the format's definition of the weights)."""
-    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1, width)}
+    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1 + spec.memory, width)}
     for name in MODALITIES:
         count, dim = spec.tokens(name)
         shapes |= {f"embed_{name}_w": (dim, width), f"embed_{name}_b": (width,), f"pos_{name}": (count, width)}
     shapes |= {"embed_nav_w": (spec.nav_dim, width), "embed_nav_b": (width,)}
+    if spec.memory:
+        shapes |= {"embed_memory_w": (width, width), "embed_memory_b": (width,)}
     for i in range(layers):
         shapes |= {f"l{i}_ln1_g": (width,), f"l{i}_ln1_b": (width,), f"l{i}_wqkv": (width, 3 * width),
                    f"l{i}_bqkv": (3 * width,), f"l{i}_wo": (width, width), f"l{i}_bo": (width,),
@@ -158,12 +182,16 @@ def weight_shapes(spec: LanderSpec, width: int, mlp: int, layers: int, actions: 
 
 
 class LanderPolicy:
-    """The exported lander: `logits(obs)` and `act(obs)` (the largest logit's action id) with numpy alone."""
+    """The exported lander with numpy alone: `step(obs, memory)` per decision, `initial_memory` before the first.
+
+    A lander with memory (`spec.memory`) must be stepped: each decision's memory is the one the
+    previous `step` returned. `logits` and `act` without a memory are a first decision's."""
 
     def __init__(self, arrays: Mapping[str, np.ndarray], source: str = "lander") -> None:
         """From the format's arrays; ValueError, prefixed by source, if they do not fit it."""
         self.spec, self.params = _validated(arrays, source)
         self.action_count = int(self.params["policy_b2"].shape[0])
+        self.memory_size = memory_size(self.spec, int(self.params["final_ln_g"].shape[0]))
 
     @classmethod
     def from_parts(cls, spec: LanderSpec, weights: Mapping[str, np.ndarray]) -> "LanderPolicy":
@@ -185,15 +213,31 @@ class LanderPolicy:
         """Write the lander file (numpy .npz, no pickled objects)."""
         np.savez(path, **self.arrays())
 
-    def logits(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Action logits (..., A) for one observation dict or a batch of them (float32); TypeError or ValueError
-        naming the entry that is missing, not real numbers, of another shape or not finite (a NaN would come out
-        as action 0, the largest of NaN logits; a dropped modality's pixels too must be numbers)."""
-        return lander_logits(self.params, checked_observation(obs, self.spec), self.spec, np)
+    def initial_memory(self, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
+        """The memory before an episode's first decision: zeros (*batch_shape, memory_size)."""
+        return np.zeros((*batch_shape, self.memory_size), np.float32)
 
-    def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The action id(s): the largest logit."""
-        return np.argmax(self.logits(obs), axis=-1)
+    def step(self, obs: Mapping[str, np.ndarray], memory: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(action logits (..., A) float32, next memory) for one observation dict or a batch of them and the memory
+        the previous step returned; TypeError or ValueError naming the entry that is missing, not real numbers, of
+        another shape or not finite (a NaN would come out as action 0, the largest of NaN logits; a dropped
+        modality's pixels too must be numbers)."""
+        checked = checked_observation(obs, self.spec)
+        lead = checked["nav"].shape[:-1]
+        memory = np.asarray(memory, np.float32)
+        if memory.shape != (*lead, self.memory_size) or not np.all(np.isfinite(memory)):
+            raise ValueError(f"memory has shape {memory.shape}; expected finite ({', '.join(map(str, lead))}"
+                             f"{', ' if lead else ''}{self.memory_size}), the previous step's")
+        return lander_step(self.params, checked, memory, self.spec, np)
+
+    def logits(self, obs: Mapping[str, np.ndarray], memory: np.ndarray | None = None) -> np.ndarray:
+        """The action logits (..., A) (`step`'s), with a first decision's memory unless one is given."""
+        lead = np.shape(obs["nav"])[:-1] if isinstance(obs, Mapping) and "nav" in obs else ()
+        return self.step(obs, self.initial_memory(lead) if memory is None else memory)[0]
+
+    def act(self, obs: Mapping[str, np.ndarray], memory: np.ndarray | None = None) -> np.ndarray:
+        """The action id(s): the largest logit (`logits`)."""
+        return np.argmax(self.logits(obs, memory), axis=-1)
 
 
 def checked_observation(obs: Mapping[str, Any], spec: LanderSpec) -> dict[str, np.ndarray]:
@@ -238,10 +282,15 @@ def _validated(arrays: Mapping[str, np.ndarray], where: str) -> tuple[LanderSpec
     if kind.shape != () or str(kind) != "lander":
         fail(f"kind is {kind!r}; a lander file says 'lander'")
     version = np.asarray(arrays.get("format_version", -1))
-    if version.shape != () or version.dtype.kind not in "iu" or int(version) != LANDER_FORMAT_VERSION:
-        fail(f"format_version is {version!r}; this reader understands {LANDER_FORMAT_VERSION}")
+    if version.shape != () or version.dtype.kind not in "iu" or int(version) not in READABLE_VERSIONS:
+        fail(f"format_version is {version!r}; this reader understands {READABLE_VERSIONS}")
+    fields = dataclasses.fields(LanderSpec)
+    if int(version) == 1:
+        arrays = {"memory": np.asarray(0)} | dict(arrays)
     try:
-        spec = LanderSpec(**{f.name: _spec_value(arrays[f.name], f.type) for f in dataclasses.fields(LanderSpec)})
+        spec = LanderSpec(**{f.name: _spec_value(arrays[f.name], f.type) for f in fields})
+        if spec.memory not in (0, 1):
+            raise ValueError(f"memory is {spec.memory}; 0 or 1")
         width, actions = arrays["final_ln_g"].shape[0], arrays["policy_b2"].shape[0]
         mlp, layers = arrays["l0_b1"].shape[0], layer_count(arrays)
         shapes = weight_shapes(spec, width, mlp, layers, actions)
@@ -250,7 +299,7 @@ def _validated(arrays: Mapping[str, np.ndarray], where: str) -> tuple[LanderSpec
     shapes |= {"nav_mean": (spec.nav_dim,), "nav_std": (spec.nav_dim,)}
     if spec.heads < 1 or width % spec.heads:
         fail(f"{spec.heads} heads do not divide the width {width}")
-    names = {f.name for f in dataclasses.fields(LanderSpec)} | {"kind", "format_version"}
+    names = {f.name for f in fields} | {"kind", "format_version"}
     extra = sorted(arrays.keys() - shapes.keys() - names)
     if extra:
         fail(f"unexpected key(s) {extra}")

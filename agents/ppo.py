@@ -10,8 +10,14 @@ never learnt from):
     - E[min(r A, clip(r, 1 - eps, 1 + eps) A)]       r = pi(a|o) / pi_old(a|o), A normalised
     + value_coef   E[(V - R)^2] / 2                   R: GAE return
     - entropy_coef E[H(pi(.|o))]
-    + aux_coef     (BCE(seen logits, seen) + E|offset - pad offset / scale|^2)
+    + aux_coef     (BCE(seen logits, seen) + E|offset - pad offset / scale|^2
+                    + E|velocity - relative velocity / scale|^2, with memory)
     + imitation    E[-log pi(a_teacher|o)]            a_teacher: the scripted lander on the truth
+
+The lander's memory (the previous decision's latent, `agents.lander_inference`) is kept
+with each row as the acting policy computed it and read as an input: no backpropagation
+through time. What makes the latent worth remembering is the auxiliary head, which must
+tell the velocity relative to the pad, a thing one frame cannot show.
 
 The last two are training aids that never reach the deployed lander: the auxiliary
 detector (`agents.fusion`) and a DAgger-style teacher term (Ross et al. 2011): the
@@ -31,7 +37,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from agents.fusion import AUX_OFFSET_SCALE, FusionConfig, heads, latent
+from agents.fusion import AUX_OFFSET_SCALE, AUX_VELOCITY_SCALE, FusionConfig, heads, latent
 
 Array = jax.Array
 
@@ -61,6 +67,7 @@ class Batch(NamedTuple):
     """What one loss evaluation reads, per row (leading axes: rows)."""
 
     obs: dict[str, Array]
+    memory: Array  # (memory size,) the lander's memory when it acted (the previous latent, no gradient through it)
     privileged: Array  # normalised
     action: Array  # int
     log_prob: Array  # under the policy that acted
@@ -69,6 +76,7 @@ class Batch(NamedTuple):
     teacher: Array  # int, the scripted lander's action on the truth
     seen: Array  # (3,) the pad in each modality's rays
     pad_offset: Array  # (3,) heading frame, m
+    rel_vel: Array  # (3,) the UAV's velocity relative to the pad, heading frame, m/s
     valid: Array  # bool
 
 
@@ -95,7 +103,8 @@ def ppo_loss(
 ) -> tuple[Array, dict[str, Array]]:
     """(loss, diagnostics) of one minibatch (module docstring); `imitation` is the teacher term's weight now."""
     w = batch.valid.astype(jnp.float32)
-    logits, value, aux = heads(params, latent(params, batch.obs, nav_mean, nav_std, config.fusion), batch.privileged)
+    z = latent(params, batch.obs, batch.memory, nav_mean, nav_std, config.fusion)
+    logits, value, aux = heads(params, z, batch.privileged)
     log_pi = jax.nn.log_softmax(logits)
     log_prob = jnp.take_along_axis(log_pi, batch.action[..., None], axis=-1)[..., 0]
     ratio = jnp.exp(log_prob - batch.log_prob)
@@ -106,15 +115,17 @@ def ppo_loss(
     value_loss = 0.5 * _mean(jnp.square(value - batch.target), w)
     entropy = _mean(-jnp.sum(jnp.exp(log_pi) * log_pi, axis=-1), w)
     seen_loss = _mean(jnp.mean(binary_cross_entropy(aux[..., :3], batch.seen), axis=-1), w)
-    offset_loss = _mean(jnp.mean(jnp.square(aux[..., 3:] - batch.pad_offset / AUX_OFFSET_SCALE), axis=-1), w)
+    offset_loss = _mean(jnp.mean(jnp.square(aux[..., 3:6] - batch.pad_offset / AUX_OFFSET_SCALE), axis=-1), w)
+    velocity_loss = (_mean(jnp.mean(jnp.square(aux[..., 6:9] - batch.rel_vel / AUX_VELOCITY_SCALE), axis=-1), w)
+                     if config.fusion.spec.memory else jnp.zeros(()))
     teacher_loss = _mean(-jnp.take_along_axis(log_pi, batch.teacher[..., None], axis=-1)[..., 0], w)
     loss = (policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy
-            + config.aux_coef * (seen_loss + offset_loss) + imitation * teacher_loss)
+            + config.aux_coef * (seen_loss + offset_loss + velocity_loss) + imitation * teacher_loss)
     agrees = _mean((jnp.argmax(logits, axis=-1) == batch.teacher).astype(jnp.float32), w)
     approx_kl = _mean((ratio - 1.0) - (log_prob - batch.log_prob), w)
     return loss, {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy, "aux_seen_loss": seen_loss,
-                  "aux_offset_loss": offset_loss, "teacher_loss": teacher_loss, "teacher_agreement": agrees,
-                  "approx_kl": approx_kl}
+                  "aux_offset_loss": offset_loss, "aux_velocity_loss": velocity_loss, "teacher_loss": teacher_loss,
+                  "teacher_agreement": agrees, "approx_kl": approx_kl}
 
 
 def binary_cross_entropy(logits: Array, target: Array) -> Array:

@@ -11,7 +11,7 @@ themselves (done: terminal, no time-limit truncation), finished envs restarted; 
 `info["truth"]` (`pad_offset`, `rel_vel`, `pad_vel`, `distance`), `info["time"]`,
 `info["pad_rays"]` (3,) and `info["teacher"]` (an action id of a privileged teacher) of
 the observed state, which feed the critic, the teacher term and the auxiliary targets
-only; `info["ended"]` (`nonfinite`, `landed`, `center_distance`, `mission_time`) of the
+only (`rel_vel` the velocity one); `info["ended"]` (`nonfinite`, `landed`, `center_distance`, `mission_time`) of the
 step before any restart; `metrics["distance"]` at the step's end. A step
 whose physics went non-finite (`info["ended"]["nonfinite"]`) or holds a non-finite
 number is left out of the loss, the normalisers and the statistics, and counted.
@@ -37,7 +37,7 @@ from agents.loop import masked_sum, ratio, seeded_init
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
 from agents.jax_policy import lander_action
-from agents.lander_inference import LanderSpec
+from agents.lander_inference import LanderSpec, memory_size
 from agents.ppo import Batch, PPOConfig, gae, ppo_loss
 
 Array = jax.Array
@@ -83,6 +83,7 @@ class LoopState(NamedTuple):
     nav_norm: normalizer.NormalizerState
     privileged_norm: normalizer.NormalizerState
     env_state: State
+    memory: Array  # (B, memory size) the lander's memory for the env's next decision (zeros at an episode's start)
     key: Array
     env_steps: Array
     updates: Array
@@ -105,6 +106,13 @@ def _finite_rows(tree: Any) -> Array:
                               if jnp.issubdtype(x.dtype, jnp.floating)]), axis=0)
 
 
+def next_memory(z: Array, done: Array, spec: LanderSpec) -> Array:
+    """(B, memory size) what each env's next decision recalls: this decision's latent z (B, width), zeros where
+    the decision ended the episode (the next observation is a restart's); nothing for a memoryless lander."""
+    memory = jnp.where(done[:, None] > 0, 0.0, z)
+    return memory if spec.memory else memory[:, :0]
+
+
 InitFn = Callable[..., LoopState]
 EpochFn = Callable[[LoopState], tuple[LoopState, Metrics]]
 
@@ -121,21 +129,23 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         return LoopState(
             params=params, adam=adam_init(params), nav_norm=normalizer.normalizer_init(cfg.fusion.spec.nav_dim),
             privileged_norm=normalizer.normalizer_init(cfg.fusion.privileged_dim),
-            env_state=env.reset(jax.random.split(k_env, n)), key=k_loop, env_steps=zero, updates=zero,
+            env_state=env.reset(jax.random.split(k_env, n)), memory=jnp.zeros((n, cfg.fusion.memory_size), jnp.float32),
+            key=k_loop, env_steps=zero, updates=zero,
             nonfinite_count=zero, episode_return=jnp.zeros((n,), jnp.float32),
         )
 
-    def evaluate(params: dict, state: State, frozen: Frozen) -> tuple[Array, Array, Array, Array]:
-        """(logits, value, normalised privileged input, raw privileged input) of the batch's observed states."""
+    def evaluate(params: dict, state: State, memory: Array, frozen: Frozen) -> tuple[Array, Array, Array, Array, Array]:
+        """(logits, value, latent, normalised privileged input, raw privileged input) of the batch's observed states."""
         nav_mean, nav_std, privileged_norm = frozen
         privileged_raw = privileged_features(state.info["truth"], state.info["time"])
         privileged = normalizer.normalize(privileged_norm, privileged_raw, PRIVILEGED_CLIP)
-        logits, value, _ = heads(params, latent(params, state.obs, nav_mean, nav_std, cfg.fusion), privileged)
-        return logits, value, privileged, privileged_raw
+        z = latent(params, state.obs, memory, nav_mean, nav_std, cfg.fusion)
+        logits, value, _ = heads(params, z, privileged)
+        return logits, value, z, privileged, privileged_raw
 
     def act(ls: LoopState, key: Array, frozen: Frozen) -> tuple[LoopState, Step, Metrics]:
         state = ls.env_state
-        logits, value, privileged, privileged_raw = evaluate(ls.params, state, frozen)
+        logits, value, z, privileged, privileged_raw = evaluate(ls.params, state, ls.memory, frozen)
         action = jax.random.categorical(key, logits).astype(jnp.int32)
         log_prob = jnp.take_along_axis(jax.nn.log_softmax(logits), action[:, None], axis=-1)[:, 0]
         next_state = env.step(state, action)
@@ -144,10 +154,10 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         reward = jnp.where(valid, next_state.reward, 0.0)
         done = jnp.where(valid, next_state.done, 1.0)
         batch = Batch(
-            obs=state.obs, privileged=privileged, action=action, log_prob=log_prob, advantage=jnp.zeros(n),
+            obs=state.obs, memory=ls.memory, privileged=privileged, action=action, log_prob=log_prob, advantage=jnp.zeros(n),
             target=jnp.zeros(n), teacher=state.info["teacher"],
             seen=(state.info["pad_rays"] > 0).astype(jnp.float32), pad_offset=state.info["truth"]["pad_offset"],
-            valid=valid,
+            rel_vel=state.info["truth"]["rel_vel"], valid=valid,
         )
         episode_return = ls.episode_return + reward
         finished = valid & (done > 0)
@@ -162,7 +172,8 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
             "nonfinite": jnp.sum(~valid, dtype=jnp.float32),
         }
         ls = ls._replace(
-            env_state=next_state, env_steps=ls.env_steps + n, nonfinite_count=ls.nonfinite_count + jnp.sum(~valid),
+            env_state=next_state, memory=next_memory(z, done, cfg.fusion.spec), env_steps=ls.env_steps + n,
+            nonfinite_count=ls.nonfinite_count + jnp.sum(~valid),
             episode_return=jnp.where(done > 0, 0.0, episode_return),
             nav_norm=normalizer.update(ls.nav_norm, state.obs["nav"], valid),
             privileged_norm=normalizer.update(ls.privileged_norm, privileged_raw, valid),
@@ -187,15 +198,17 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         frozen = (ls.nav_norm.mean, normalizer.std(ls.nav_norm), ls.privileged_norm)
         nav_mean, nav_std, _ = frozen
         ls, (steps, stats) = jax.lax.scan(lambda c, _: rollout_step(c, frozen), ls, None, length=config.rollout_steps)
-        _, last_value, _, _ = evaluate(ls.params, ls.env_state, frozen)
+        _, last_value, _, _, _ = evaluate(ls.params, ls.env_state, ls.memory, frozen)
         advantage, target = gae(steps.reward, steps.value, steps.done, last_value, cfg.gamma, cfg.gae_lambda)
         rows = steps.batch._replace(advantage=advantage, target=target)
-        rows = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), rows)
+        # sizes, not -1: a memoryless lander's memory is empty
+        rows = jax.tree.map(lambda x: x.reshape(x.shape[0] * x.shape[1], *x.shape[2:]), rows)
         imitation = cfg.imitation_coef * jnp.clip(1.0 - ls.env_steps / cfg.imitation_steps, cfg.imitation_floor, 1.0)
 
         def pass_over(carry: tuple, key: Array) -> tuple[tuple, Metrics]:
             order = jax.random.permutation(key, config.env_steps_per_epoch)
-            shuffled = jax.tree.map(lambda x: x[order].reshape(cfg.minibatches, -1, *x.shape[1:]), rows)
+            size = config.env_steps_per_epoch // cfg.minibatches
+            shuffled = jax.tree.map(lambda x: x[order].reshape(cfg.minibatches, size, *x.shape[1:]), rows)
             return jax.lax.scan(lambda c, b: minibatch_update(c, b, nav_mean, nav_std, imitation), carry, shuffled)
 
         key, k_passes = jax.random.split(ls.key)
@@ -226,15 +239,18 @@ def lander_weights(ls: LoopState) -> dict[str, Array]:
 
 def make_greedy_flight(env: Env, spec: LanderSpec, horizon: int) -> Callable[[dict, State], State]:
     """A jitted flight of a lander's weights, greedy, for `horizon` decisions of the batched `env` from its batched
-    `start` states (`env.reset(keys)`, or a trainer's `start_states`): the final batched state. Wrapped in
-    `nest_mjx.envs.autoreset.HoldDecided`, a decided env is kept as it ended."""
+    `start` states (`env.reset(keys)`, or a trainer's `start_states`), its memory carried from zeros: the final
+    batched state. Wrapped in `nest_mjx.envs.autoreset.HoldDecided`, a decided env is kept as it ended."""
 
     @jax.jit
     def fly(weights: dict, start: State) -> State:
-        def one(state: State, _: None) -> tuple[State, None]:
-            return env.step(state, lander_action(weights, state.obs, spec)), None
+        def one(carry: tuple[State, Array], _: None) -> tuple[tuple[State, Array], None]:
+            state, memory = carry
+            action, memory = lander_action(weights, state.obs, memory, spec)
+            return (env.step(state, action), memory), None
 
-        return jax.lax.scan(one, start, None, length=horizon)[0]
+        memory = jnp.zeros((*start.done.shape, memory_size(spec, weights["final_ln_g"].shape[-1])), jnp.float32)
+        return jax.lax.scan(one, (start, memory), None, length=horizon)[0][0]
 
     return fly
 
@@ -246,4 +262,5 @@ def start_states(ls: LoopState) -> State:
     return jax.tree.map(jnp.copy, state.replace(info={k: v for k, v in state.info.items() if k != "ended"}))
 
 
-__all__ = ["LoopState", "PPOTrainConfig", "lander_weights", "make_greedy_flight", "make_train", "start_states"]
+__all__ = ["LoopState", "PPOTrainConfig", "lander_weights", "make_greedy_flight", "make_train", "next_memory",
+           "start_states"]

@@ -45,11 +45,11 @@ def main() -> None:
     landers = {"untrained": untrained} | {path: load_lander(path) for path in args.landers}
 
     flights = HoldDecided(env)
-    fly = make_greedy_flight(flights, untrained.spec, decisions)
     start = jax.jit(flights.reset)(jax.random.split(jax.random.PRNGKey(7), args.envs))
     print(f"{args.envs} starts on {args.sea} seas, {args.stabiliser} deck, {args.seconds:g} s greedy, "
           f"{jax.devices()[0].device_kind}")
     for name, lander in landers.items():
+        fly = make_greedy_flight(flights, lander.spec, decisions)  # per lander: a file's spec may differ (its memory)
         state = fly({k: jnp.asarray(v) for k, v in lander.params.items()}, start)
         distance, outcome = jax.device_get((state.metrics["distance"], state.info["outcome"]))
         counts = Counter(LandingOutcome(int(o)).name.lower() for o in np.asarray(outcome))

@@ -692,36 +692,37 @@ def test_references_and_forced_degradations(eval_cli) -> None:
     sooner = mission.ClassicalLander(0.1, render, fast_beyond=0.25)  # its switch rides in the memory, as above
     assert sooner == classical and hash(sooner) == hash(classical)
     np.testing.assert_array_equal(sooner.act(obs, sooner.init(n))[1][1], np.full(n, 0.25, np.float32))
-    learned = mission.MemorylessLander(lambda o: jnp.argmax(o["nav"][:, :3], axis=-1))
-    assert learned.init(n) == () and learned.act(obs, ())[0].dtype == jnp.int32
 
 
 
 def test_a_learned_lander_file_runs_as_its_greedy_actor(eval_cli, tmp_path: Path) -> None:
-    """A file `agents.inference.load_lander` reads (a tiny random lander) is, for the mission, its greedy JAX actor
-    with no memory, and picks the actions the numpy-only lander picks."""
+    """A file `agents.inference.load_lander` reads (a tiny random lander) is, for the mission, its greedy JAX lander,
+    its memory carried from zeros, and picks the actions the numpy-only lander picks."""
     import jax.numpy as jnp
 
     from agents.inference import load_lander
+    from agents.jax_policy import JaxLander
     from agents.lander_inference import LanderPolicy, LanderSpec, weight_shapes
-    from nest_mjx.evaluation.mission import MemorylessLander
 
     rng = np.random.default_rng(0)
     weights = {k: rng.normal(0.0, 0.3, shape).astype(np.float32)
-               for k, shape in weight_shapes(LanderSpec(), 16, 32, 1, 14).items()}
+               for k, shape in weight_shapes(LanderSpec(memory=1), 16, 32, 1, 14).items()}
     path = tmp_path / "lander.npz"
-    LanderPolicy.from_parts(LanderSpec(), weights | {"nav_mean": np.zeros(13, np.float32),
+    LanderPolicy.from_parts(LanderSpec(memory=1), weights | {"nav_mean": np.zeros(13, np.float32),
                                                      "nav_std": np.ones(13, np.float32)}).save(str(path))
     loaded = load_lander(str(path))
     lander = eval_cli.learned_lander(loaded)
-    assert isinstance(lander, MemorylessLander) and lander.init(4) == ()
+    assert isinstance(lander, JaxLander) and lander.init(4).shape == (4, 16)
     obs = {"rgb": rng.uniform(size=(4, 64, 64, 3)), "thermal": rng.uniform(size=(4, 32, 32)),
            "lidar": rng.uniform(0.0, 12.0, size=(4, 16, 64)), "mask": np.array([[1, 1, 1], [0, 1, 1], [1, 0, 1], [1, 1, 0]]),
            "nav": rng.normal(size=(4, 13))}
     obs = {k: v.astype(np.float32) for k, v in obs.items()}
-    ids, memory = lander.act({k: jnp.asarray(v) for k, v in obs.items()}, ())
-    np.testing.assert_array_equal(np.asarray(ids), loaded.act(obs))
-    assert memory == ()
+    ids, memory = lander.act({k: jnp.asarray(v) for k, v in obs.items()}, lander.init(4))
+    expected, numpy_memory = loaded.step(obs, loaded.initial_memory((4,)))
+    np.testing.assert_array_equal(np.asarray(ids), np.argmax(expected, axis=-1))
+    np.testing.assert_allclose(np.asarray(memory), numpy_memory, atol=1e-5)
+    ids, _ = lander.act({k: jnp.asarray(v) for k, v in obs.items()}, memory)
+    np.testing.assert_array_equal(np.asarray(ids), loaded.act(obs, numpy_memory))
     protocol = types.SimpleNamespace(init=lambda n: (), act=lambda o, m: (None, m))
     assert eval_cli.learned_lander(protocol) is protocol
 

@@ -120,7 +120,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--steps": [600, 1], "--seed": [0, 7], "--out": [str(root / "new-run"), run], "--resume": [run],
         "--max-minutes": [0.5], "--sensors": ["as-built", "ideal"], "--checkpoint-every": [0, 30],
         "--stabiliser": [str(ROOT / "weights" / "stabiliser.npz")], "--quiet": [None], "--learn-after": [0, 2.5],
-        "--base": ["none", "pid_ff"], "--residual-scale": [0.1, 0.25],
+        "--base": ["none", "pid_ff"], "--residual-scale": [0.1, 0.25], "--memory": ["on", "off"],
     }
     bad = {
         "--agent": ["critic"], "--sea": ["stormy"], "--envs": [0, -3, "1e3", 193, "many"],
@@ -130,7 +130,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--max-minutes": [0, -1, "nan", "inf"], "--sensors": ["perfect"], "--checkpoint-every": [-1, "nan", "soon"],
         "--stabiliser": [str(f["torn"]), str(root / "none.npz")], "--frobnicate": ["1"],
         "--learn-after": [-1, "nan", "inf", "soon"], "--base": ["feedforward", "sac"],
-        "--residual-scale": [0, -0.1, 1.5, "nan"],
+        "--residual-scale": [0, -0.1, 1.5, "nan"], "--memory": ["yes", ""],
     }
     return good, bad
 
@@ -144,7 +144,7 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
         return "a flag differs from the resumed run's"
     if resume and "--residual-scale" in flags:
         return "--residual-scale on resuming a run without a base"
-    if resume and agent in ("lander", "all") or resume and "--stabiliser" in flags:
+    if resume and (agent in ("lander", "all") or "--stabiliser" in flags or "--memory" in flags):
         return "the resumed run is a stabiliser's"
     if resume and "--out" in flags and flags["--out"] != resume:
         return "--out elsewhere than --resume"
@@ -152,6 +152,8 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
         return "--out holds a run"
     if "--stabiliser" in flags and agent != "lander":
         return "--stabiliser without --agent lander"
+    if "--memory" in flags and agent == "stabiliser":
+        return "--memory with --agent stabiliser (the lander's)"
     if "--sensors" in flags and agent == "lander":
         return "--sensors with --agent lander (the lander's sim is as-built)"
     if "--learn-after" in flags and agent == "lander":
@@ -160,6 +162,8 @@ def _train_refusal(flags: dict[str, object], run: str) -> str | None:
         return "--base with --agent lander (the stabiliser's)"
     if "--residual-scale" in flags and (agent == "lander" or flags.get("--base", "none") == "none"):
         return "--residual-scale without a base (or with --agent lander)"
+    if not resume and agent in (None, "all", "lander") and flags.get("--envs", 0) > 32:
+        return "more envs than the lander's on a CPU (32)"
     if not resume and flags.get("--steps", 600) < flags.get("--envs", 16 if agent == "lander" else 32):
         return "fewer steps than envs"
     return None

@@ -42,7 +42,7 @@ SCRIPT = textwrap.dedent(
     from agents.inference import load_lander
     from agents.lander_inference import LanderPolicy, LanderSpec, weight_shapes
 
-    spec = LanderSpec()
+    spec = LanderSpec(memory=1)
     weights = {k: rng.normal(0, 0.2, s) for k, s in weight_shapes(spec, 16, 32, 1, 14).items()}
     LanderPolicy.from_parts(spec, weights | {"nav_mean": np.zeros(13), "nav_std": np.ones(13)}).save(sys.argv[1][:-4] + "-lander.npz")
     lander = load_lander(sys.argv[1][:-4] + "-lander.npz")
@@ -51,6 +51,10 @@ SCRIPT = textwrap.dedent(
     actions = lander.act(seen)
     assert actions.shape == (4,) and np.all((0 <= actions) & (actions < 14))
     assert lander.act({k: v[1] for k, v in seen.items()}) == actions[1]
+    memory = lander.initial_memory((4,))
+    for _ in range(3):
+        logits, memory = lander.step(seen, memory)
+    assert logits.shape == (4, 14) and memory.shape == (4, 16) and np.all(np.isfinite(memory))
     assert not any(m.split(".")[0] in ("jax", "jaxlib") and sys.modules[m] for m in sys.modules)
     print("ok", batch[0])
     """
@@ -173,11 +177,11 @@ SHIPPED_LANDER = ROOT / "weights" / "lander.npz"
 
 
 def test_the_shipped_lander_acts_the_same_in_numpy_and_in_jax():
-    """weights/lander.npz (the GPU-trained lander eval.py flies by default) loads, and the JAX actor eval.py runs picks
+    """weights/lander.npz (the GPU-trained lander eval.py flies by default) loads, and the JAX lander eval.py runs picks
     numpy's action ids on observations of every kind: all modalities, each one dropped, none (navigation alone)."""
     import jax
 
-    from agents.jax_policy import lander_actor
+    from agents.jax_policy import JaxLander
     from agents.lander_inference import LanderPolicy
 
     lander = LanderPolicy.load(str(SHIPPED_LANDER))
@@ -189,4 +193,6 @@ def test_the_shipped_lander_acts_the_same_in_numpy_and_in_jax():
            "mask": masks, "nav": rng.normal(size=(batch, spec.nav_dim)).astype(np.float32)}
     logits = lander.logits(obs)
     assert np.all(np.isfinite(logits)) and len(np.unique(lander.act(obs))) > 1  # not one action for every input
-    np.testing.assert_array_equal(np.asarray(jax.jit(lander_actor(lander))(obs)), lander.act(obs))
+    jax_lander = JaxLander(lander)
+    ids, _ = jax.jit(jax_lander.act)(obs, jax_lander.init(batch))
+    np.testing.assert_array_equal(np.asarray(ids), lander.act(obs))

@@ -26,10 +26,10 @@ from agents import normalizer
 from agents.checkpoint import load_checkpoint, save_checkpoint
 from agents.export import lander_policy
 from agents.fusion import FusionConfig, fusion_init, heads, latent
-from agents.jax_policy import lander_actor
-from agents.lander_inference import MODALITIES, LanderPolicy
+from agents.jax_policy import JaxLander
+from agents.lander_inference import MODALITIES, LanderPolicy, LanderSpec
 from agents.ppo import PPOConfig, gae
-from agents.ppo_train import PPOTrainConfig, make_train
+from agents.ppo_train import PPOTrainConfig, make_train, next_memory
 from nest_mjx.control.landers import ACTIONS
 from nest_mjx.envs.autoreset import LandingAutoReset
 from nest_mjx.envs.landing import NestLandingEnv
@@ -38,7 +38,7 @@ from nest_mjx.uav.task import LandingTask
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
 EPOCHS = 24  # of 8 envs x 16 decisions (bench/lander_teacher.py); its greedy check flies 4 s
-CONFIG = FusionConfig()
+CONFIG = FusionConfig(spec=LanderSpec(memory=1))  # the network tests: a lander with memory (train.py --memory on)
 
 
 def _observations(rng: np.random.Generator, batch: int) -> dict[str, np.ndarray]:
@@ -58,6 +58,8 @@ def exported() -> tuple[dict, LanderPolicy, normalizer.NormalizerState]:
     params = fusion_init(jax.random.PRNGKey(3), len(ACTIONS), CONFIG)
     # Untrained heads are scaled down: scale the policy's last layer up so that the logits differ visibly.
     params["encoder"]["policy_w2"] = params["encoder"]["policy_w2"] * 100.0
+    assert not np.any(params["encoder"]["embed_memory_w"])  # a fresh lander's memory starts unread (agents.fusion)
+    params["encoder"]["embed_memory_w"] = 0.2 * jax.random.normal(jax.random.PRNGKey(5), (32, 32))  # as if trained
     nav = normalizer.update(normalizer.normalizer_init(13), jax.random.normal(jax.random.PRNGKey(4), (64, 13)) * 3 + 1)
     return params, lander_policy(params, nav, CONFIG), nav
 
@@ -81,14 +83,46 @@ def test_a_dropped_modality_changes_nothing_and_a_delivered_one_does(exported) -
 
 
 def test_the_numpy_lander_matches_jax_and_survives_its_file(exported, tmp_path) -> None:
+    """Three decisions in a row, each one's memory the previous one's latent: numpy's logits within 1e-4 of the
+    trainer's and its actions the mission's JAX lander's."""
     params, policy, nav = exported
-    obs = _observations(np.random.default_rng(1), 5)
-    logits, _, _ = heads(params, latent(params, obs, nav.mean, normalizer.std(nav), CONFIG), jnp.zeros((5, 11)))
-    assert np.abs(policy.logits(obs) - np.asarray(logits)).max() < 1e-4
-    assert np.array_equal(np.asarray(jax.jit(lander_actor(policy))(obs)), policy.act(obs))
+    rng = np.random.default_rng(1)
+    jax_lander = JaxLander(policy)
+    act = jax.jit(jax_lander.act)
+    memory, jax_memory, trained_memory = policy.initial_memory((5,)), jax_lander.init(5), jnp.zeros((5, 32))
+    for _ in range(3):
+        obs = _observations(rng, 5)
+        z = latent(params, obs, trained_memory, nav.mean, normalizer.std(nav), CONFIG)
+        logits, _, _ = heads(params, z, jnp.zeros((5, 11)))
+        numpy_logits, memory = policy.step(obs, memory)
+        assert np.abs(numpy_logits - np.asarray(logits)).max() < 1e-4
+        ids, jax_memory = act(obs, jax_memory)
+        assert np.array_equal(np.asarray(ids), np.argmax(numpy_logits, axis=-1))
+        np.testing.assert_allclose(np.asarray(jax_memory), memory, atol=1e-5)
+        trained_memory = z
+    assert np.abs(memory).max() > 0.1  # the latent, carried
     path = str(tmp_path / "lander.npz")
     policy.save(path)
-    np.testing.assert_array_equal(LanderPolicy.load(path).logits(obs), policy.logits(obs))
+    np.testing.assert_array_equal(LanderPolicy.load(path).logits(obs, memory), policy.logits(obs, memory))
+
+
+def test_the_memory_token_is_read_and_a_version_1_file_is_memoryless(exported, tmp_path) -> None:
+    """The previous latent changes the decision (it is a token, not ignored); a file of format 1, written before the
+    memory, loads as a lander with no memory whose logits are its own forward pass's."""
+    _, policy, _ = exported
+    obs = _observations(np.random.default_rng(2), 4)
+    _, memory = policy.step(obs, policy.initial_memory((4,)))
+    assert np.abs(policy.logits(obs, memory) - policy.logits(obs)).max() > 1e-3
+    with pytest.raises(ValueError, match="memory has shape"):
+        policy.step(obs, memory[:, :-1])
+    old = {k: v for k, v in policy.arrays().items() if k not in ("memory", "embed_memory_w", "embed_memory_b")}
+    old |= {"format_version": np.asarray(1), "modality": old["modality"][:-1]}
+    np.savez(tmp_path / "v1.npz", **old)
+    v1 = LanderPolicy.load(str(tmp_path / "v1.npz"))
+    assert v1.spec.memory == 0 and v1.memory_size == 0 and v1.initial_memory((4,)).shape == (4, 0)
+    logits, kept = v1.step(obs, v1.initial_memory((4,)))
+    assert kept.shape == (4, 0) and np.isfinite(logits).all()
+    assert np.abs(logits - policy.logits(obs)).max() > 1e-3  # the memory token's absence changes the forward pass
 
 
 @pytest.mark.parametrize("damage", ["kind", "missing", "nonfinite", "shape", "truncated"])
@@ -152,9 +186,10 @@ def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) ->
     """Every leaf of the PPO loop state (the env's batched state among them: a resumed run continues from the very
     episodes it left), from random values of the real shapes; the epoch is a pure function of it."""
     base = NestLandingEnv(sea="calm", stabiliser="locked", task=SHORT, warmup_s=0.0, suite="degraded")
-    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8, ppo=PPOConfig(minibatches=1))
+    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8, ppo=PPOConfig(minibatches=1, fusion=CONFIG))
     init_fn, _ = make_train(LandingAutoReset(base), config)
     template = jax.eval_shape(init_fn, jax.random.PRNGKey(0))
+    assert template.memory.shape == (2, 32)  # the lander's memory rides in the checkpoint
     rng = np.random.default_rng(5)
     state = jax.tree.map(lambda s: jnp.asarray((rng.normal(size=s.shape) * 3).astype(s.dtype)), template)
     path = str(tmp_path / "checkpoint.npz")
@@ -164,3 +199,10 @@ def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) ->
     for a, b in zip(jax.tree.leaves(state), jax.tree.leaves(resumed)):
         assert a.dtype == b.dtype
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+
+def test_the_memory_carried_to_the_next_decision_is_the_latent_forgotten_at_a_restart() -> None:
+    z, done = jnp.arange(6.0).reshape(2, 3) + 1.0, jnp.array([0.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(next_memory(z, done, LanderSpec(memory=1))), [[1.0, 2.0, 3.0], [0, 0, 0]])
+    assert next_memory(z, done, LanderSpec(memory=0)).shape == (2, 0)  # a memoryless lander carries nothing

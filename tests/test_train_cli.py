@@ -36,7 +36,8 @@ def _run(script: str, *args: str, cheap: bool = False, **env: str) -> subprocess
      ["--envs", "256"], ["--agent", "lander", "--envs", "48"], ["--max-minutes", "0"], ["--sensors", "perfect"],
      ["--checkpoint-every", "-1"], ["--backend", "mjwarp"],
      ["--agent", "pilot"], ["--stabiliser", "weights/stabiliser.npz"], ["--agent", "lander", "--stabiliser", "README.md"],
-     ["--agent", "lander", "--stabiliser", "/nonexistent/stabiliser.npz"], ["--agent", "lander", "--resume", "/nonexistent"]],
+     ["--agent", "lander", "--stabiliser", "/nonexistent/stabiliser.npz"], ["--agent", "lander", "--resume", "/nonexistent"],
+     ["--agent", "stabiliser", "--memory", "on"], ["--agent", "lander", "--memory", "yes"]],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     proc = _run("train.py", *args)

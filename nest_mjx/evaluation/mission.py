@@ -33,8 +33,8 @@ The landers are a small protocol (`Lander`), in JAX and batched over the trials:
 also gets the env's ground truth as `obs["truth"]`. The references: `ScriptedLander`
 (`control.landers.scripted_lander`, the upper reference on ground truth) and
 `ClassicalLander` (`control.landers.sensor_lander`, thermal marker and LiDAR); a learned
-lander is an object with the same two methods, or a memoryless greedy actor wrapped in
-`MemorylessLander` (eval.py: `agents.inference.load_lander`, `agents.jax_policy.lander_actor`).
+lander is an object with the same two methods (eval.py: `agents.inference.load_lander`,
+`agents.jax_policy.JaxLander`).
 
 `--degrade` forces one modality out of every trial: the render suite's draw for that
 modality drops it every episode (`forced_suite`: mask bit 0, the image zeros), the others
@@ -126,20 +126,6 @@ class ClassicalLander:
         sensed, switch = memory
         action, sensed = jax.vmap(lambda o, m, f: sensor_lander(o, m, self.dt, self.render, f))(obs, sensed, switch)
         return action, (sensed, switch)
-
-
-class MemorylessLander:
-    """A lander from a batched, jittable `actor(obs) -> action ids (n,)` with no memory (a learned lander's greedy
-    policy, e.g. `agents.jax_policy.lander_actor`); hashed by identity."""
-
-    def __init__(self, actor: Callable[[Mapping[str, Any]], jax.Array]) -> None:
-        self.actor = actor
-
-    def init(self, n: int) -> tuple:
-        return ()
-
-    def act(self, obs: Mapping[str, Any], memory: tuple) -> tuple[jax.Array, tuple]:
-        return jnp.asarray(self.actor(obs), jnp.int32), memory
 
 
 def reference_lander(name: str, env: NestLandingEnv) -> Lander:
@@ -380,7 +366,6 @@ __all__ = [
     "TASK",
     "ClassicalLander",
     "Lander",
-    "MemorylessLander",
     "ScriptedLander",
     "forced_suite",
     "fly",
