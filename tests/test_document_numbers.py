@@ -728,6 +728,7 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
 MISSION200 = "h200-lander-offset-11min"
 MISSION1000 = "h200-decks-missions1000"
 SWITCH01 = "h100-fast-beyond-0.1"  # session 22, one H100: the references with FAST_BEYOND 0.1, a lander retrained on it
+MEMORY = "h100-lander-memory"  # session 23, one H100: a lander trained with train.py --memory on
 RANDOM_TRIAL_ROWS = {"learned (shipped), first run": (f"{MISSION200}/mission200_learned.json.gz", 200),
                 "learned (shipped), second run": (f"{MISSION200}/mission200_learned_rerun.json.gz", 200),
                 "classical, first run": (f"{MISSION200}/mission200_classical.json.gz", 200),
@@ -740,7 +741,8 @@ RANDOM_TRIAL_ROWS = {"learned (shipped), first run": (f"{MISSION200}/mission200_
                 "classical with the switch at 0.1": (f"{SWITCH01}/mission1000_classical.json.gz", 1000),
                 "learned, retrained on a 0.1 teacher (not shipped)": (f"{SWITCH01}/mission1000_learned.json.gz", 1000),
                 "learned, that run at epoch 83 of 150 (not shipped)":
-                    (f"{SWITCH01}/mission1000_learned_epoch83.json.gz", 1000)}
+                    (f"{SWITCH01}/mission1000_learned_epoch83.json.gz", 1000),
+                "learned with memory (not shipped)": (f"{MEMORY}/mission1000_memory.json.gz", 1000)}
 TRIPLE = r" / ".join([NUMBER] * 3)
 
 
@@ -907,6 +909,86 @@ def test_the_pad_motion_blind_what_if_is_its_record(load_script) -> None:
             counts["scripted"]["landed_horizontal_mps"][0]])
     assert counts["scripted"]["crashed_touchdown"] == 0
     assert all(t["outcome"] in ("landed", "crashed_hull") for t in record["trials"]["scripted"])
+
+
+def test_the_pad_motion_blind_on_1000_rough_trials_is_its_record(load_script) -> None:
+    """The GPU what-if: the rows of the 1000-trial record verbatim, and the landed counts, the paired split with its
+    exact p, the touchdowns and hull strikes, and both rates beside the shipped lander's quoted."""
+    bench = load_script("bench/touchdown_breakdown.py", "touchdown_breakdown_for_blind_gpu")
+    record = json.loads((ROOT / "bench/results/h100-pad-motion-blind/pad_motion_blind.json").read_text())
+    assert (record["controller"], record["first"], record["per_sea"]) == ("sac", 1000, 1000)
+    lines = (ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines()
+    trials = record["trials"]
+    counts = {name: bench.breakdown(rows, record["task"]) for name, rows in trials.items()}
+    for name, split in counts.items():
+        assert bench.row(name, split) in lines, bench.row(name, split)
+    landed = {name: [t["outcome"] == "landed" for t in rows] for name, rows in trials.items()}
+    pairs = list(zip(landed["pad-motion-blind"], landed["scripted"], strict=True))
+    blind_only, scripted_only = pairs.count((True, False)), pairs.count((False, True))
+    n, k = blind_only + scripted_only, min(blind_only, scripted_only)
+    split = {"a_only": blind_only, "b_only": scripted_only,
+             "p_value": min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)}
+    hull = {name: sum(t["outcome"] == "crashed_hull" for t in rows) for name, rows in trials.items()}
+    shipped = _eval_record(f"{MISSION1000}/mission1000_learned.json.gz")["summary"]["sea_states"]["rough"]["success"]
+    _check("BENCHMARKS.md", rf"lands \*\*{NUMBER} of 1000 against {NUMBER}\*\* \(paired {NUMBER} against {NUMBER}, McNemar "
+           rf"p =", [sum(landed["pad-motion-blind"]), sum(landed["scripted"]), split["a_only"], split["b_only"]])
+    (p_value,) = _quoted("BENCHMARKS.md", r"against 203, McNemar p =\s+([0-9.e+-]+)\):")
+    assert float(p_value) == pytest.approx(split["p_value"], rel=0.05)
+    _check("BENCHMARKS.md", rf"\): {NUMBER} failed touchdowns against {NUMBER}, most of the extra ones too fast across "
+           rf"\({NUMBER} against {NUMBER}\) or partly on the pad\s+\({NUMBER} against {NUMBER}\), and {NUMBER} hull strikes "
+           rf"against {NUMBER}\. Knowing how the pad moves is worth {NUMBER} points",
+           [counts["pad-motion-blind"]["crashed_touchdown"], counts["scripted"]["crashed_touchdown"],
+            counts["pad-motion-blind"]["too_fast_across"], counts["scripted"]["too_fast_across"],
+            counts["pad-motion-blind"]["partly_on_pad"], counts["scripted"]["partly_on_pad"],
+            hull["pad-motion-blind"], hull["scripted"],
+            round((sum(landed["scripted"]) - sum(landed["pad-motion-blind"])) / 10)])
+    _check("BENCHMARKS.md", rf"still lands more often than the learned one \({NUMBER} against {NUMBER} %\)",
+           [sum(landed["pad-motion-blind"]) / 10, shipped["rate_pct"]])
+
+
+def test_the_memory_paragraph_is_the_script_and_the_records(load_script) -> None:
+    """The lander with memory: its rough touchdowns' row, paired with the shipped lander (counts and p as
+    bench/paired_trials.py prints them), its failures, and its training's figures against the shipped run's."""
+    bench = load_script("bench/touchdown_breakdown.py", "touchdown_breakdown_for_memory")
+    paired = load_script("bench/paired_trials.py", "paired_trials_for_memory")
+    memory = _eval_record(f"{MEMORY}/mission1000_memory.json.gz")
+    shipped = _eval_record(f"{MISSION1000}/mission1000_learned.json.gz")
+    rough = [t for t in memory["trials"] if t["wind_speed"] == 6.0]
+    split = bench.breakdown(rough, memory["run"]["task"])
+    printed = bench.row(f"learned ({MEMORY}/mission1000_memory.json.gz)", split)
+    assert printed in (ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines(), printed
+    rows = paired.paired_landings(shipped["trials"], memory["trials"])
+    p = r"\(p = ([0-9.e+-]+)\)"
+    pattern = (rf"the shipped lander against the one with memory: calm (\d+) against (\d+) {p}, moderate (\d+)\s+"
+               rf"against (\d+) {p}, rough (\d+) against (\d+) {p}:")
+    quoted = [float(x) for x in _quoted("BENCHMARKS.md", pattern)]
+    assert [quoted[i] for i in range(9) if i % 3 != 2] == [rows[s][k] for s in PRESETS for k in ("a_only", "b_only")]
+    assert quoted[2::3] == pytest.approx([rows[s]["p_value"] for s in PRESETS], rel=0.05)
+    assert all(rows[s]["a_only"] > rows[s]["b_only"] for s in PRESETS)  # "less often in every sea state"
+    shipped_rough = bench.breakdown([t for t in shipped["trials"] if t["wind_speed"] == 6.0], shipped["run"]["task"])
+    outcomes = memory["summary"]["sea_states"]["rough"]["outcomes"]
+    _check("BENCHMARKS.md", rf"Of its\s+{NUMBER} rough-sea failures {NUMBER} are touchdowns outside the limits: fewer too "
+           rf"fast across \({NUMBER}, against the shipped\s+lander's {NUMBER} of {NUMBER}\), more with no foot on the pad "
+           rf"\({NUMBER} against {NUMBER}\)",
+           [1000 - outcomes["landed"], outcomes["crashed_touchdown"], split["too_fast_across"],
+            shipped_rough["too_fast_across"], shipped_rough["crashed_touchdown"], split["off_pad"], shipped_rough["off_pad"]])
+
+    def last_ten(path: Path) -> tuple[float, int]:
+        rows = list(csv.DictReader(path.open()))[-10:]
+        episodes = sum(int(r["episodes"]) for r in rows)
+        return sum(int(r["episodes"]) * float(r["landed_pct"]) for r in rows) / episodes, episodes
+
+    metrics = list(csv.DictReader((ROOT / "bench/results" / MEMORY / "metrics.csv").open()))
+    shipped_metrics = list(csv.DictReader((ROOT / "weights/lander_metrics.csv").open()))
+    (landed, episodes), (shipped_landed, _) = last_ten(ROOT / "bench/results" / MEMORY / "metrics.csv"), \
+        last_ten(ROOT / "weights/lander_metrics.csv")
+    _check("BENCHMARKS.md", rf"landed {NUMBER} % over the last\s+10 epochs \({NUMBER} episodes; the shipped run's {NUMBER} %\), "
+           rf"though it learned faster at first \({NUMBER} against {NUMBER} % at epoch\s+60\)",
+           [landed, episodes, shipped_landed, float(metrics[59]["landed_pct"]), float(shipped_metrics[59]["landed_pct"])])
+    _check("BENCHMARKS.md", rf"the first \(the compile\) {NUMBER} s, then 2.0 s \({NUMBER} k decisions\s+per second\)",
+           [float(metrics[0]["wall_s"]), np.median([float(r["steps_per_s"]) for r in metrics[1:]]) / 1e3])
+    config = json.loads((ROOT / "bench/results" / MEMORY / "config.json").read_text())
+    assert config["memory"] == "on" and (config["envs"], config["seed"], len(metrics)) == (2048, 0, 150), config
 
 
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:
