@@ -17,7 +17,8 @@ Parameters: {"encoder": the exported weights (a flat dict, the file's names),
 
 Init: LeCun-uniform weights (`agents.networks`), zero biases, unit LayerNorm gains,
 position and modality embeddings N(0, 0.02), the memory's embedding zero (`fusion_init`);
-the policy head's last layer is scaled down (`networks.HEAD_SCALE`) so an untrained lander starts near uniform over the actions.
+the policy head's last layer is scaled down (`networks.HEAD_SCALE`) so an untrained
+lander starts near uniform over the actions.
 """
 
 from __future__ import annotations

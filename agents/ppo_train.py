@@ -11,8 +11,8 @@ themselves (done: terminal, no time-limit truncation), finished envs restarted; 
 `info["truth"]` (`pad_offset`, `rel_vel`, `pad_vel`, `distance`), `info["time"]`,
 `info["pad_rays"]` (3,) and `info["teacher"]` (an action id of a privileged teacher) of
 the observed state, which feed the critic, the teacher term and the auxiliary targets
-only (`rel_vel` the velocity one); `info["ended"]` (`nonfinite`, `landed`, `center_distance`, `mission_time`) of the
-step before any restart; `metrics["distance"]` at the step's end. A step
+only (`rel_vel` the velocity one); `info["ended"]` (`nonfinite`, `landed`,
+`center_distance`, `mission_time`) of the step before any restart; `metrics["distance"]` at the step's end. A step
 whose physics went non-finite (`info["ended"]["nonfinite"]`) or holds a non-finite
 number is left out of the loss, the normalisers and the statistics, and counted.
 

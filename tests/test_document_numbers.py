@@ -982,7 +982,7 @@ def test_the_memory_paragraph_is_the_script_and_the_records(load_script) -> None
     shipped_metrics = list(csv.DictReader((ROOT / "weights/lander_metrics.csv").open()))
     (landed, episodes), (shipped_landed, _) = last_ten(ROOT / "bench/results" / MEMORY / "metrics.csv"), \
         last_ten(ROOT / "weights/lander_metrics.csv")
-    _check("BENCHMARKS.md", rf"landed {NUMBER} % over the last\s+10 epochs \({NUMBER} episodes; the shipped run's {NUMBER} %\), "
+    _check("BENCHMARKS.md", rf"landed {NUMBER} % over the last\s+10 epochs \({NUMBER} episodes, against the shipped run's {NUMBER} %\), "
            rf"though it learned faster at first \({NUMBER} against {NUMBER} % at epoch\s+60\)",
            [landed, episodes, shipped_landed, float(metrics[59]["landed_pct"]), float(shipped_metrics[59]["landed_pct"])])
     _check("BENCHMARKS.md", rf"the first \(the compile\) {NUMBER} s, then 2.0 s \({NUMBER} k decisions\s+per second\)",
