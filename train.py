@@ -182,7 +182,7 @@ def lander_recipe(settings: dict) -> Recipe:
         num_envs=envs, rollout_steps=rollout, total_env_steps=settings["steps"], seed=settings["seed"],
         ppo=PPOConfig(minibatches=8 if wide else 4, imitation_steps=max(1, int(IMITATION_SHARE * settings["steps"])),
                       imitation_floor=0.1 if wide else 1.0,
-                      fusion=FusionConfig(spec=LanderSpec(memory=int(settings.get("memory", "off") == "on")))),
+                      fusion=FusionConfig(spec=LanderSpec(memory=int(settings["memory"] == "on")))),
     )
     stabiliser = policy_stabiliser(Policy.load(settings["stabiliser"]))
     env = LandingAutoReset(NestLandingEnv(sea=settings["sea"], stabiliser=stabiliser, suite=settings["suite"],

@@ -106,12 +106,13 @@ def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spe
         on = obs["mask"][..., i : i + 1] > 0.5
         masks.append(xp.broadcast_to(on, x.shape[:-1]))
     nav = xp.clip((obs["nav"] - p["nav_mean"]) / p["nav_std"], -spec.nav_clip, spec.nav_clip)
+    always = xp.ones(nav.shape[:-1] + (1,), bool)  # the navigation and memory tokens are never masked
     tokens.append((nav @ p["embed_nav_w"] + p["embed_nav_b"] + p["modality"][len(MODALITIES)])[..., None, :])
-    masks.append(xp.ones(nav.shape[:-1] + (1,), bool))
+    masks.append(always)
     if spec.memory:
         recalled = memory @ p["embed_memory_w"] + p["embed_memory_b"] + p["modality"][len(MODALITIES) + 1]
         tokens.append(recalled[..., None, :])
-        masks.append(xp.ones(nav.shape[:-1] + (1,), bool))
+        masks.append(always)
     return xp.concatenate(tokens, axis=-2), xp.concatenate(masks, axis=-1)
 
 

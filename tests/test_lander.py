@@ -201,7 +201,6 @@ def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) ->
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
-
 def test_the_memory_carried_to_the_next_decision_is_the_latent_forgotten_at_a_restart() -> None:
     z, done = jnp.arange(6.0).reshape(2, 3) + 1.0, jnp.array([0.0, 1.0])
     np.testing.assert_array_equal(np.asarray(next_memory(z, done, LanderSpec(memory=1))), [[1.0, 2.0, 3.0], [0, 0, 0]])
