@@ -24,11 +24,14 @@ import argparse
 import csv
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
 
-import jax
+CHILD_ENV = dict(os.environ)  # the children measure with JAX's usual GPU memory; this parent only names the device,
+os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] = "false"  # so it must not hold the 75 % of the GPU that JAX takes by default
+import jax  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -116,7 +119,7 @@ def main() -> None:
         stage_commands = commands(stage, out, batches, args.train_minutes)
         for cmd in stage_commands:
             print(f"=== {stage}: {' '.join(cmd)}", flush=True)
-            status = subprocess.run(cmd, cwd=ROOT).returncode
+            status = subprocess.run(cmd, cwd=ROOT, env=CHILD_ENV).returncode
             if status != 0:
                 print(f"=== {stage}: exit {status}; the other stages go on", flush=True)
         done[stage] = [" ".join(c) for c in stage_commands]
