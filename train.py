@@ -3,9 +3,10 @@
 `--agent stabiliser|lander|all` (default all). `all` trains the stabiliser, then the lander
 on it, in one run folder (default runs/<sea>-<time>) holding a complete run folder for each,
 stabiliser/ and lander/; `--resume` of it continues whichever is unfinished. `--agent lander`
-lands on `--stabiliser PATH` (default the shipped weights/stabiliser.npz); `--memory on` gives the
-lander the previous decision's latent as one more token (default off: the shipped lander's;
-BENCHMARKS.md, "A memory for the lander"). Each agent's run
+lands on `--stabiliser PATH` (default the shipped weights/stabiliser.npz); `--memory latent` gives the
+lander the previous decision's latent as one more token, `--memory frames` the previous
+decision's images beside the new ones (default off: the shipped lander's; BENCHMARKS.md,
+"A memory for the lander"). Each agent's run
 folder (default runs/<agent>-<sea>-<time>): config.json, metrics.csv,
 log.txt, checkpoint.npz (every two minutes, and on Ctrl-C once the epoch in flight is
 logged; `--resume DIR` continues it exactly, row for row and bit for bit, also after a kill,
@@ -42,6 +43,7 @@ from typing import IO, Any, NamedTuple
 from tqdm import tqdm
 
 from agents.atomic_file import fault_point, prepare_folder, write_atomically
+from agents.lander_inference import MEMORY_KINDS, LanderSpec
 from nest_mjx.cli import (BACKEND_HELP, BACKEND_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float,
                           import_mjx_quietly, nonnegative_float, positive_float, positive_int, residual_scale, seed,
                           use_compilation_cache)
@@ -167,7 +169,6 @@ def lander_recipe(settings: dict) -> Recipe:
     from agents.export import lander_policy
     from agents.fusion import FusionConfig
     from agents.inference import Policy
-    from agents.lander_inference import LanderSpec
     from agents.ppo import PPOConfig
     from eval import policy_stabiliser
     from agents.ppo_train import PPOTrainConfig, make_train
@@ -182,7 +183,7 @@ def lander_recipe(settings: dict) -> Recipe:
         num_envs=envs, rollout_steps=rollout, total_env_steps=settings["steps"], seed=settings["seed"],
         ppo=PPOConfig(minibatches=8 if wide else 4, imitation_steps=max(1, int(IMITATION_SHARE * settings["steps"])),
                       imitation_floor=0.1 if wide else 1.0,
-                      fusion=FusionConfig(spec=LanderSpec(memory=int(settings["memory"] == "on")))),
+                      fusion=FusionConfig(spec=LanderSpec(memory=MEMORY_FLAGS.index(settings["memory"])))),
     )
     stabiliser = policy_stabiliser(Policy.load(settings["stabiliser"]))
     env = LandingAutoReset(NestLandingEnv(sea=settings["sea"], stabiliser=stabiliser, suite=settings["suite"],
@@ -222,6 +223,7 @@ RECORDED_FLAGS = ("sea", "envs", "steps", "seed", "sensors", "learn_after", "bas
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SHIPPED_STABILISER = os.path.join(ROOT, "weights", "stabiliser.npz")
 AGENT_CHOICES = (*AGENTS, "all")
+MEMORY_FLAGS = ("off", *MEMORY_KINDS[1:])  # --memory, in the order of LanderSpec.memory
 
 
 def _parser() -> OneLineParser:
@@ -251,9 +253,9 @@ def _parser() -> OneLineParser:
                         help="with --base: the residual's reach, its action in [-1, 1] times S added to the base's "
                         "command in [-1, 1] (default 0.25, nest_mjx.envs.stabiliser.RESIDUAL_SCALE; --resume keeps "
                         "the run's own)")
-    parser.add_argument("--memory", choices=("on", "off"),
-                        help="the lander's memory: the previous decision's latent as one more token (default off; "
-                        "--resume keeps the run's own)")
+    parser.add_argument("--memory", choices=MEMORY_FLAGS,
+                        help="the lander's memory: latent, the previous decision's latent as one more token; frames, "
+                        "the previous decision's images beside the new ones (default off; --resume keeps the run's own)")
     parser.add_argument("--backend", choices=BACKEND_NAMES, help=BACKEND_HELP)
     parser.add_argument("--checkpoint-every", type=finite_float, default=CHECKPOINT_SECONDS, metavar="S",
                         help=f"seconds of wall time between checkpoints (default {CHECKPOINT_SECONDS:g}; 0: every epoch)")
@@ -282,6 +284,8 @@ def _recorded(folder: str, args: argparse.Namespace, parser: OneLineParser) -> d
     recorded.setdefault("agent", "stabiliser")  # a run from before --agent: the stabiliser's
     if recorded["agent"] == "lander":
         recorded.setdefault("memory", "off")  # a run from before --memory: memoryless, the only lander then
+        if recorded["memory"] == "on":
+            recorded["memory"] = "latent"  # a run from before --memory frames: "on" was the latent memory
     if recorded["agent"] == "stabiliser":
         recorded.setdefault("sensors", "as-built")  # a run from before --sensors: the only suite then
         recorded.setdefault("learn_after", 0.0)  # a run from before --learn-after learned from every step

@@ -12,11 +12,12 @@ Parameters: {"encoder": the exported weights (a flat dict, the file's names),
   (3 logits), the pad's offset in the heading frame (3, m / `AUX_OFFSET_SCALE`) and the
   UAV's velocity relative to the pad there (3, m/s / `AUX_VELOCITY_SCALE`; a lander with
   memory only): the paper's perception module is a detector, and this makes the latent
-  carry one; the velocity is what only the memory token (the previous latent) can tell,
-  so it makes the latent carry the pad's motion too.
+  carry one; the velocity is what only the memory (the previous latent or frames) can
+  tell, so it makes the latent carry the pad's motion too.
 
 Init: LeCun-uniform weights (`agents.networks`), zero biases, unit LayerNorm gains,
-position and modality embeddings N(0, 0.02), the memory's embedding zero (`fusion_init`);
+position and modality embeddings N(0, 0.02), the memory's embedding zero (the latent's, and
+the frames' change rows of each patch embedding: `fusion_init`);
 the policy head's last layer is scaled down (`networks.HEAD_SCALE`) so an untrained
 lander starts near uniform over the actions.
 """
@@ -57,7 +58,7 @@ class FusionConfig:
     @property
     def aux_outputs(self) -> int:
         """The auxiliary head's outputs: `AUX_OUTPUTS`, and the relative velocity's 3 with memory."""
-        return AUX_OUTPUTS + 3 * self.spec.memory
+        return AUX_OUTPUTS + 3 * (self.spec.memory > 0)
 
     @property
     def memory_size(self) -> int:
@@ -81,8 +82,11 @@ def fusion_init(key: Array, action_count: int, config: FusionConfig = FusionConf
             # learns what to recall: the gradient reaches it through the remembered latent (a "zero convolution")
             return jnp.zeros(shape, jnp.float32)
         scale = HEAD_SCALE if name == "policy_w2" else 1.0
-        limit = scale * (3.0 / shape[0]) ** 0.5
-        return jax.random.uniform(keys[name], shape, jnp.float32, -limit, limit)
+        rows = shape[0] // 2 if config.spec.memory == 2 and name.startswith("embed_") and name != "embed_nav_w" else shape[0]
+        limit = scale * (3.0 / rows) ** 0.5
+        weights = jax.random.uniform(keys[name], (rows, *shape[1:]), jnp.float32, -limit, limit)
+        # the frames' change rows start at zero too, as the latent memory's embedding: read once learned
+        return jnp.concatenate([weights, jnp.zeros((shape[0] - rows, *shape[1:]), jnp.float32)])
 
     return {
         "encoder": {name: init(name, shape) for name, shape in shapes.items()},

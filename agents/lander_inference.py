@@ -7,20 +7,24 @@ without JAX. The forward pass (`lander_step`) is written once over an array modu
 
 The network: each modality's image cut into patches (`patches`), each patch embedded
 linearly plus a position and a modality embedding; one token for the UAV's own
-navigation state (normalised); with `LanderSpec.memory` on, one more token for the
-lander's memory: the previous decision's latent (zeros at the first decision), so that
-the policy can see how the pad moves between two frames, which one frame cannot show
-(the pad's sway is most of a rough-sea touchdown's speed across it); pre-LayerNorm
+navigation state (normalised); and a memory (`LanderSpec.memory`, `MEMORY_KINDS`), so
+that the policy can see how the pad moves between two frames, which one frame cannot
+show (the pad's sway is most of a rough-sea touchdown's speed across it): `latent`, one
+more token for the previous decision's latent (zeros at the first decision); or
+`frames`, the previous decision's images, each patch embedded beside its change since
+then (zero at the first decision), the frame stacking of pixel RL (Mnih et al. 2015),
+with no more tokens; pre-LayerNorm
 Transformer layers in which a dropped modality's tokens are masked out of attention as
 keys and out of the pooled latent (so whatever its pixels hold changes nothing); the
 masked mean of the tokens, LayerNorm'd, is the latent (and the next memory); a two-layer
 head gives one logit per discrete action (`nest_mjx.control.landers.ACTIONS`), the
 deployed action being the largest.
 
-Keys (kind "lander", LANDER_FORMAT_VERSION 2): the scalars of `LanderSpec`
+Keys (kind "lander", LANDER_FORMAT_VERSION 3): the scalars of `LanderSpec`
 (`patch_rgb`, `patch_thermal`, `patch_lidar` (2,) int, `heads`, `lidar_scale`,
 `nav_clip`, `memory`), `nav_mean` / `nav_std` (13,), and the weights named in
-`weight_shapes`. A version 1 file (no `memory`) is read as a memoryless lander.
+`weight_shapes`. A version 1 file (no `memory`) is read as a memoryless lander; version 2
+knew memories 0 and 1 only.
 """
 
 from __future__ import annotations
@@ -32,9 +36,10 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-LANDER_FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)  # 1: before the memory token (read with memory = 0)
+LANDER_FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)  # 1: before the memory token (read with memory = 0); 2: before the frames memory
 MODALITIES = ("rgb", "thermal", "lidar")  # token groups in this order, then the navigation token
+MEMORY_KINDS = ("none", "latent", "frames")  # `LanderSpec.memory` indexes this
 MASKED_LOGIT = -1e9  # an attention logit toward a dropped modality's token
 LAYER_NORM_EPS = 1e-5
 
@@ -53,7 +58,7 @@ class LanderSpec:
     heads: int = 2
     lidar_scale: float = 0.05  # 1/m: ranges to O(1) (0 stays "no return")
     nav_clip: float = 5.0  # normalised navigation state clipped to +-this
-    memory: int = 0  # 1: the previous decision's latent is a token (a recurrent lander: train.py --memory on)
+    memory: int = 0  # MEMORY_KINDS[memory]: 1 the previous latent as a token, 2 the previous frames (train.py --memory)
 
     def patch(self, modality: str) -> tuple[int, int]:
         return getattr(self, f"patch_{modality}")
@@ -66,6 +71,15 @@ class LanderSpec:
         if height % ph or width % pw:
             raise ValueError(f"{modality} images {shape[:2]} do not divide into {ph}x{pw} patches")
         return (height // ph) * (width // pw), ph * pw * channels
+
+    def image_shape(self, modality: str) -> tuple[int, int, int]:
+        """(H, W, C) of a modality's image as the network reads it (thermal and LiDAR have one channel)."""
+        shape = getattr(self, f"{modality}_shape")
+        return (*shape[:2], shape[2] if len(shape) == 3 else 1)
+
+    def embedding_rows(self, modality: str) -> int:
+        """Inputs per patch token: its values, and with the frames memory their change since the previous frame."""
+        return self.tokens(modality)[1] * (2 if self.memory == 2 else 1)
 
 
 def patches(image: Any, patch: tuple[int, int], xp: Any) -> Any:
@@ -92,16 +106,38 @@ def _softmax(x: Any, xp: Any) -> Any:
     return e / e.sum(axis=-1, keepdims=True)
 
 
+def _images(obs: Mapping[str, Any], spec: LanderSpec) -> dict[str, Any]:
+    """Each modality's image (..., H, W, C) as the network reads it (LiDAR ranges scaled by `spec.lidar_scale`)."""
+    images = {name: obs[name] if name == "rgb" else obs[name][..., None] for name in MODALITIES}
+    return images | {"lidar": images["lidar"] * spec.lidar_scale}
+
+
+def _previous_images(memory: Any, spec: LanderSpec) -> tuple[dict[str, Any], Any]:
+    """(each modality's previous image, whether there was a previous decision (..., 1)) from a frames memory."""
+    images, start = {}, 0
+    for name in MODALITIES:
+        shape = spec.image_shape(name)
+        size = math.prod(shape)
+        images[name] = memory[..., start : start + size].reshape(*memory.shape[:-1], *shape)
+        start += size
+    return images, memory[..., start : start + 1]
+
+
 def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec: LanderSpec, xp: Any
                   ) -> tuple[Any, Any]:
     """(tokens (..., T, D), key mask (..., T) bool): every modality's patch tokens, the navigation token, then (with
-    `spec.memory`) the memory token of `memory` (..., D), the previous latent."""
+    the latent memory) the memory token of `memory` (..., D), the previous latent. With the frames memory each patch
+    is embedded with its change since the previous decision's image (zero at an episode's first)."""
     tokens, masks = [], []
+    images = _images(obs, spec)
+    if spec.memory == 2:
+        previous, seen = _previous_images(memory, spec)
     for i, name in enumerate(MODALITIES):
-        image = obs[name] if name == "rgb" else obs[name][..., None]
-        if name == "lidar":
-            image = image * spec.lidar_scale
-        x = patches(image, spec.patch(name), xp) @ p[f"embed_{name}_w"] + p[f"embed_{name}_b"]
+        x = patches(images[name], spec.patch(name), xp)
+        if spec.memory == 2:
+            change = seen[..., None, None] * (images[name] - previous[name])
+            x = xp.concatenate([x, patches(change, spec.patch(name), xp)], axis=-1)
+        x = x @ p[f"embed_{name}_w"] + p[f"embed_{name}_b"]
         tokens.append(x + p[f"pos_{name}"] + p["modality"][i])
         on = obs["mask"][..., i : i + 1] > 0.5
         masks.append(xp.broadcast_to(on, x.shape[:-1]))
@@ -109,7 +145,7 @@ def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spe
     always = xp.ones(nav.shape[:-1] + (1,), bool)  # the navigation and memory tokens are never masked
     tokens.append((nav @ p["embed_nav_w"] + p["embed_nav_b"] + p["modality"][len(MODALITIES)])[..., None, :])
     masks.append(always)
-    if spec.memory:
+    if spec.memory == 1:
         recalled = memory @ p["embed_memory_w"] + p["embed_memory_b"] + p["modality"][len(MODALITIES) + 1]
         tokens.append(recalled[..., None, :])
         masks.append(always)
@@ -133,8 +169,20 @@ def layer_count(p: Mapping[str, Any]) -> int:
 
 
 def memory_size(spec: LanderSpec, width: int) -> int:
-    """The length of the lander's memory: the latent's width with `spec.memory`, else 0."""
-    return width if spec.memory else 0
+    """The length of the lander's memory: 0; the latent's width; or every modality's image and one flag (frames)."""
+    frames = sum(math.prod(spec.image_shape(name)) for name in MODALITIES) + 1
+    return (0, width, frames)[spec.memory]
+
+
+def remembered(obs: Mapping[str, Any], latent: Any, spec: LanderSpec, xp: Any) -> Any:
+    """The memory this decision leaves for the next one (..., `memory_size`): nothing, its latent, or its images
+    (flattened, as the network reads them) and a 1 (there was a previous decision)."""
+    if spec.memory == 1:
+        return latent
+    if spec.memory == 0:
+        return latent[..., :0]
+    flat = [image.reshape(*image.shape[:-3], -1) for image in _images(obs, spec).values()]
+    return xp.concatenate([*flat, xp.ones_like(flat[0][..., :1])], axis=-1)
 
 
 def lander_latent(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec: LanderSpec, xp: Any) -> Any:
@@ -160,17 +208,18 @@ def lander_step(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec:
     """(action logits (..., A), next memory) for an observation dict of `nest_landing` (batched or not) and the
     memory the previous decision left (zeros (..., `memory_size`) at the first)."""
     z = lander_latent(p, obs, memory, spec, xp)
-    return policy_head(p, z, xp), z if spec.memory else memory
+    return policy_head(p, z, xp), remembered(obs, z, spec, xp)
 
 
 def weight_shapes(spec: LanderSpec, width: int, mlp: int, layers: int, actions: int) -> dict[str, tuple[int, ...]]:
     """Every weight's shape for a network of these sizes (the format's definition of the weights)."""
-    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1 + spec.memory, width)}
+    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1 + (spec.memory == 1), width)}
     for name in MODALITIES:
-        count, dim = spec.tokens(name)
-        shapes |= {f"embed_{name}_w": (dim, width), f"embed_{name}_b": (width,), f"pos_{name}": (count, width)}
+        count = spec.tokens(name)[0]
+        shapes |= {f"embed_{name}_w": (spec.embedding_rows(name), width), f"embed_{name}_b": (width,),
+                   f"pos_{name}": (count, width)}
     shapes |= {"embed_nav_w": (spec.nav_dim, width), "embed_nav_b": (width,)}
-    if spec.memory:
+    if spec.memory == 1:
         shapes |= {"embed_memory_w": (width, width), "embed_memory_b": (width,)}
     for i in range(layers):
         shapes |= {f"l{i}_ln1_g": (width,), f"l{i}_ln1_b": (width,), f"l{i}_wqkv": (width, 3 * width),
@@ -290,8 +339,8 @@ def _validated(arrays: Mapping[str, np.ndarray], where: str) -> tuple[LanderSpec
         arrays = {"memory": np.asarray(0)} | dict(arrays)
     try:
         spec = LanderSpec(**{f.name: _spec_value(arrays[f.name], f.type) for f in fields})
-        if spec.memory not in (0, 1):
-            raise ValueError(f"memory is {spec.memory}; 0 or 1")
+        if not 0 <= spec.memory < len(MEMORY_KINDS):
+            raise ValueError(f"memory is {spec.memory}; one of 0-{len(MEMORY_KINDS) - 1} ({', '.join(MEMORY_KINDS)})")
         width, actions = arrays["final_ln_g"].shape[0], arrays["policy_b2"].shape[0]
         mlp, layers = arrays["l0_b1"].shape[0], layer_count(arrays)
         shapes = weight_shapes(spec, width, mlp, layers, actions)

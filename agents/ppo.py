@@ -14,10 +14,11 @@ never learnt from):
                     + E|velocity - relative velocity / scale|^2, with memory)
     + imitation    E[-log pi(a_teacher|o)]            a_teacher: the scripted lander on the truth
 
-The lander's memory (the previous decision's latent, `agents.lander_inference`) is kept
-with each row as the acting policy computed it and read as an input: no backpropagation
-through time. What makes the latent worth remembering is the auxiliary head, which must
-tell the velocity relative to the pad, a thing one frame cannot show.
+The lander's memory (the previous decision's latent or frames, `agents.lander_inference`)
+is kept with each row as the acting policy computed it and read as an input: no
+backpropagation through time. What makes the latent worth remembering is the auxiliary
+head, which must tell the velocity relative to the pad, a thing one frame cannot show;
+the frames need no such help (their change is an input of the patch embeddings).
 
 The last two are training aids that never reach the deployed lander: the auxiliary
 detector (`agents.fusion`) and a DAgger-style teacher term (Ross et al. 2011): the
@@ -67,7 +68,7 @@ class Batch(NamedTuple):
     """What one loss evaluation reads, per row (leading axes: rows)."""
 
     obs: dict[str, Array]
-    memory: Array  # (memory size,) the lander's memory when it acted (the previous latent, no gradient through it)
+    memory: Array  # (memory size,) the lander's memory when it acted (the previous latent or frames, held fixed)
     privileged: Array  # normalised
     action: Array  # int
     log_prob: Array  # under the policy that acted

@@ -37,7 +37,7 @@ from agents.loop import masked_sum, ratio, seeded_init
 from agents.adam import AdamState, adam_init, adam_update
 from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
 from agents.jax_policy import lander_action
-from agents.lander_inference import LanderSpec, memory_size
+from agents.lander_inference import LanderSpec, memory_size, remembered
 from agents.ppo import Batch, PPOConfig, gae, ppo_loss
 
 Array = jax.Array
@@ -106,11 +106,11 @@ def _finite_rows(tree: Any) -> Array:
                               if jnp.issubdtype(x.dtype, jnp.floating)]), axis=0)
 
 
-def next_memory(z: Array, done: Array, spec: LanderSpec) -> Array:
-    """(B, memory size) what each env's next decision recalls: this decision's latent z (B, width), zeros where
-    the decision ended the episode (the next observation is a restart's); nothing for a memoryless lander."""
-    memory = jnp.where(done[:, None] > 0, 0.0, z)
-    return memory if spec.memory else memory[:, :0]
+def next_memory(obs: dict, z: Array, done: Array, spec: LanderSpec) -> Array:
+    """(B, memory size) what each env's next decision recalls (`agents.lander_inference.remembered`: nothing, this
+    decision's latent z (B, width) or its frames), zeros where the decision ended the episode (the next observation
+    is a restart's)."""
+    return jnp.where(done[:, None] > 0, 0.0, remembered(obs, z, spec, jnp))
 
 
 InitFn = Callable[..., LoopState]
@@ -172,7 +172,7 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
             "nonfinite": jnp.sum(~valid, dtype=jnp.float32),
         }
         ls = ls._replace(
-            env_state=next_state, memory=next_memory(z, done, cfg.fusion.spec), env_steps=ls.env_steps + n,
+            env_state=next_state, memory=next_memory(state.obs, z, done, cfg.fusion.spec), env_steps=ls.env_steps + n,
             nonfinite_count=ls.nonfinite_count + jnp.sum(~valid),
             episode_return=jnp.where(done > 0, 0.0, episode_return),
             nav_norm=normalizer.update(ls.nav_norm, state.obs["nav"], valid),

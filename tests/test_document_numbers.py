@@ -728,7 +728,7 @@ def test_the_paired_sac_pid_ff_differences_are_what_the_script_prints(load_scrip
 MISSION200 = "h200-lander-offset-11min"
 MISSION1000 = "h200-decks-missions1000"
 SWITCH01 = "h100-fast-beyond-0.1"  # session 22, one H100: the references with FAST_BEYOND 0.1, a lander retrained on it
-MEMORY = "h100-lander-memory"  # session 23, one H100: a lander trained with train.py --memory on
+MEMORY = "h100-lander-memory"  # session 23, one H100: a lander trained with train.py --memory on (now --memory latent)
 RANDOM_TRIAL_ROWS = {"learned (shipped), first run": (f"{MISSION200}/mission200_learned.json.gz", 200),
                 "learned (shipped), second run": (f"{MISSION200}/mission200_learned_rerun.json.gz", 200),
                 "classical, first run": (f"{MISSION200}/mission200_classical.json.gz", 200),

@@ -120,7 +120,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--steps": [600, 1], "--seed": [0, 7], "--out": [str(root / "new-run"), run], "--resume": [run],
         "--max-minutes": [0.5], "--sensors": ["as-built", "ideal"], "--checkpoint-every": [0, 30],
         "--stabiliser": [str(ROOT / "weights" / "stabiliser.npz")], "--quiet": [None], "--learn-after": [0, 2.5],
-        "--base": ["none", "pid_ff"], "--residual-scale": [0.1, 0.25], "--memory": ["on", "off"],
+        "--base": ["none", "pid_ff"], "--residual-scale": [0.1, 0.25], "--memory": ["latent", "frames", "off"],
     }
     bad = {
         "--agent": ["critic"], "--sea": ["stormy"], "--envs": [0, -3, "1e3", 193, "many"],
@@ -130,7 +130,7 @@ def _train_pools(f: dict[str, Path]) -> tuple[dict[str, list], dict[str, list]]:
         "--max-minutes": [0, -1, "nan", "inf"], "--sensors": ["perfect"], "--checkpoint-every": [-1, "nan", "soon"],
         "--stabiliser": [str(f["torn"]), str(root / "none.npz")], "--frobnicate": ["1"],
         "--learn-after": [-1, "nan", "inf", "soon"], "--base": ["feedforward", "sac"],
-        "--residual-scale": [0, -0.1, 1.5, "nan"], "--memory": ["yes", ""],
+        "--residual-scale": [0, -0.1, 1.5, "nan"], "--memory": ["on", ""],
     }
     return good, bad
 

@@ -11,6 +11,7 @@ number of the task is v1's. It runs bench/lander_teacher.py in a child process.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import subprocess
@@ -27,7 +28,7 @@ from agents.checkpoint import load_checkpoint, save_checkpoint
 from agents.export import lander_policy
 from agents.fusion import FusionConfig, fusion_init, heads, latent
 from agents.jax_policy import JaxLander
-from agents.lander_inference import MODALITIES, LanderPolicy, LanderSpec
+from agents.lander_inference import MEMORY_KINDS, MODALITIES, LanderPolicy, LanderSpec, remembered
 from agents.ppo import PPOConfig, gae
 from agents.ppo_train import PPOTrainConfig, make_train, next_memory
 from nest_mjx.control.landers import ACTIONS
@@ -38,11 +39,12 @@ from nest_mjx.uav.task import LandingTask
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = dataclasses.replace(LandingTask(), start_distance=(1.0, 1.5), start_height=(4.5, 5.0))
 EPOCHS = 24  # of 8 envs x 16 decisions (bench/lander_teacher.py); its greedy check flies 4 s
-CONFIG = FusionConfig(spec=LanderSpec(memory=1))  # the network tests: a lander with memory (train.py --memory on)
+#: the network tests' landers: each memory (train.py --memory latent | frames)
+CONFIGS = {kind: FusionConfig(spec=LanderSpec(memory=MEMORY_KINDS.index(kind))) for kind in ("latent", "frames")}
 
 
 def _observations(rng: np.random.Generator, batch: int) -> dict[str, np.ndarray]:
-    spec = CONFIG.spec
+    spec = LanderSpec()
     return {
         "rgb": rng.random((batch, *spec.rgb_shape), np.float32),
         "thermal": rng.random((batch, *spec.thermal_shape), np.float32),
@@ -52,16 +54,29 @@ def _observations(rng: np.random.Generator, batch: int) -> dict[str, np.ndarray]
     }
 
 
-@pytest.fixture(scope="module")
-def exported() -> tuple[dict, LanderPolicy, normalizer.NormalizerState]:
-    """Fresh parameters, a non-trivial navigation normaliser, and their export."""
-    params = fusion_init(jax.random.PRNGKey(3), len(ACTIONS), CONFIG)
+@functools.cache
+def _export(kind: str) -> tuple[dict, LanderPolicy, normalizer.NormalizerState]:
+    """Fresh parameters of the lander with memory `kind`, a non-trivial navigation normaliser, and their export."""
+    config = CONFIGS[kind]
+    params = fusion_init(jax.random.PRNGKey(3), len(ACTIONS), config)
+    encoder = params["encoder"]
     # Untrained heads are scaled down: scale the policy's last layer up so that the logits differ visibly.
-    params["encoder"]["policy_w2"] = params["encoder"]["policy_w2"] * 100.0
-    assert not np.any(params["encoder"]["embed_memory_w"])  # a fresh lander's memory starts unread (agents.fusion)
-    params["encoder"]["embed_memory_w"] = 0.2 * jax.random.normal(jax.random.PRNGKey(5), (32, 32))  # as if trained
+    encoder["policy_w2"] = encoder["policy_w2"] * 100.0
+    # A fresh lander's memory starts unread (agents.fusion): give it weights, as if trained.
+    read = ["embed_memory_w"] if kind == "latent" else [f"embed_{name}_w" for name in MODALITIES]
+    for i, name in enumerate(read):
+        rows = encoder[name].shape[0] // (1 if kind == "latent" else 2)
+        assert not np.any(encoder[name][-rows:])
+        noise = jax.random.normal(jax.random.PRNGKey(5 + i), (rows, 32)) * (3.0 / rows) ** 0.5
+        encoder[name] = encoder[name].at[-rows:].set(noise)
     nav = normalizer.update(normalizer.normalizer_init(13), jax.random.normal(jax.random.PRNGKey(4), (64, 13)) * 3 + 1)
-    return params, lander_policy(params, nav, CONFIG), nav
+    return params, lander_policy(params, nav, config), nav
+
+
+@pytest.fixture(scope="module", params=list(CONFIGS))
+def exported(request) -> tuple[dict, LanderPolicy, normalizer.NormalizerState]:
+    """Each memory's lander (`_export`)."""
+    return _export(request.param)
 
 
 def test_a_dropped_modality_changes_nothing_and_a_delivered_one_does(exported) -> None:
@@ -83,33 +98,35 @@ def test_a_dropped_modality_changes_nothing_and_a_delivered_one_does(exported) -
 
 
 def test_the_numpy_lander_matches_jax_and_survives_its_file(exported, tmp_path) -> None:
-    """Three decisions in a row, each one's memory the previous one's latent: numpy's logits within 1e-4 of the
-    trainer's and its actions the mission's JAX lander's."""
+    """Three decisions in a row, each one's memory the one the previous decision left: numpy's logits within 1e-4 of
+    the trainer's and its actions the mission's JAX lander's."""
     params, policy, nav = exported
     rng = np.random.default_rng(1)
     jax_lander = JaxLander(policy)
     act = jax.jit(jax_lander.act)
-    memory, jax_memory, trained_memory = policy.initial_memory((5,)), jax_lander.init(5), jnp.zeros((5, 32))
+    memory, jax_memory = policy.initial_memory((5,)), jax_lander.init(5)
+    trained_memory = jnp.zeros((5, policy.memory_size))
+    config = FusionConfig(spec=policy.spec)
     for _ in range(3):
         obs = _observations(rng, 5)
-        z = latent(params, obs, trained_memory, nav.mean, normalizer.std(nav), CONFIG)
+        z = latent(params, obs, trained_memory, nav.mean, normalizer.std(nav), config)
         logits, _, _ = heads(params, z, jnp.zeros((5, 11)))
         numpy_logits, memory = policy.step(obs, memory)
         assert np.abs(numpy_logits - np.asarray(logits)).max() < 1e-4
         ids, jax_memory = act(obs, jax_memory)
         assert np.array_equal(np.asarray(ids), np.argmax(numpy_logits, axis=-1))
         np.testing.assert_allclose(np.asarray(jax_memory), memory, atol=1e-5)
-        trained_memory = z
-    assert np.abs(memory).max() > 0.1  # the latent, carried
+        trained_memory = remembered(obs, z, policy.spec, jnp)
+    assert np.abs(memory).max() > 0.1  # the latent or the frames, carried
     path = str(tmp_path / "lander.npz")
     policy.save(path)
     np.testing.assert_array_equal(LanderPolicy.load(path).logits(obs, memory), policy.logits(obs, memory))
 
 
-def test_the_memory_token_is_read_and_a_version_1_file_is_memoryless(exported, tmp_path) -> None:
+def test_the_memory_token_is_read_and_a_version_1_file_is_memoryless(tmp_path) -> None:
     """The previous latent changes the decision (it is a token, not ignored); a file of format 1, written before the
     memory, loads as a lander with no memory whose logits are its own forward pass's."""
-    _, policy, _ = exported
+    _, policy, _ = _export("latent")
     obs = _observations(np.random.default_rng(2), 4)
     _, memory = policy.step(obs, policy.initial_memory((4,)))
     assert np.abs(policy.logits(obs, memory) - policy.logits(obs)).max() > 1e-3
@@ -123,6 +140,21 @@ def test_the_memory_token_is_read_and_a_version_1_file_is_memoryless(exported, t
     logits, kept = v1.step(obs, v1.initial_memory((4,)))
     assert kept.shape == (4, 0) and np.isfinite(logits).all()
     assert np.abs(logits - policy.logits(obs)).max() > 1e-3  # the memory token's absence changes the forward pass
+
+
+def test_the_frames_memory_reads_the_change_since_the_previous_frame() -> None:
+    """The same frame twice is no change: the second decision is the first's, bit for bit; a frame that differs from
+    the remembered one changes the decision; a dropped modality's remembered frame changes nothing."""
+    _, policy, _ = _export("frames")
+    rng = np.random.default_rng(3)
+    first, second = _observations(rng, 4), _observations(rng, 4)
+    start = policy.initial_memory((4,))
+    logits_first, after_first = policy.step(first, start)
+    np.testing.assert_array_equal(policy.step(first, after_first)[0], logits_first)
+    assert np.abs(policy.step(second, after_first)[0] - policy.step(second, start)[0]).max() > 1e-3
+    dropped = dict(second, mask=np.array([[1.0, 0.0, 1.0]] * 4, np.float32))  # thermal out
+    _, after_other = policy.step(dict(first, thermal=rng.random(first["thermal"].shape, np.float32)), start)
+    np.testing.assert_array_equal(policy.step(dropped, after_other)[0], policy.step(dropped, after_first)[0])
 
 
 @pytest.mark.parametrize("damage", ["kind", "missing", "nonfinite", "shape", "truncated"])
@@ -186,7 +218,7 @@ def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) ->
     """Every leaf of the PPO loop state (the env's batched state among them: a resumed run continues from the very
     episodes it left), from random values of the real shapes; the epoch is a pure function of it."""
     base = NestLandingEnv(sea="calm", stabiliser="locked", task=SHORT, warmup_s=0.0, suite="degraded")
-    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8, ppo=PPOConfig(minibatches=1, fusion=CONFIG))
+    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8, ppo=PPOConfig(minibatches=1, fusion=CONFIGS["latent"]))
     init_fn, _ = make_train(LandingAutoReset(base), config)
     template = jax.eval_shape(init_fn, jax.random.PRNGKey(0))
     assert template.memory.shape == (2, 32)  # the lander's memory rides in the checkpoint
@@ -201,7 +233,15 @@ def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) ->
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
-def test_the_memory_carried_to_the_next_decision_is_the_latent_forgotten_at_a_restart() -> None:
+def test_the_memory_carried_to_the_next_decision_is_the_latent_or_the_frames_forgotten_at_a_restart() -> None:
     z, done = jnp.arange(6.0).reshape(2, 3) + 1.0, jnp.array([0.0, 1.0])
-    np.testing.assert_array_equal(np.asarray(next_memory(z, done, LanderSpec(memory=1))), [[1.0, 2.0, 3.0], [0, 0, 0]])
-    assert next_memory(z, done, LanderSpec(memory=0)).shape == (2, 0)  # a memoryless lander carries nothing
+    obs = _observations(np.random.default_rng(4), 2)
+    latent_memory = np.asarray(next_memory(obs, z, done, LanderSpec(memory=1)))
+    np.testing.assert_array_equal(latent_memory, [[1.0, 2.0, 3.0], [0, 0, 0]])
+    assert next_memory(obs, z, done, LanderSpec(memory=0)).shape == (2, 0)  # a memoryless lander carries nothing
+    frames = np.asarray(next_memory(obs, z, done, LanderSpec(memory=2)))
+    spec = LanderSpec()
+    expected = np.concatenate([obs["rgb"][0].ravel(), obs["thermal"][0].ravel(),
+                               spec.lidar_scale * obs["lidar"][0].ravel(), [1.0]])
+    np.testing.assert_allclose(frames[0], expected, rtol=1e-6)
+    assert frames.shape == (2, 64 * 64 * 3 + 32 * 32 + 16 * 64 + 1) and not np.any(frames[1])

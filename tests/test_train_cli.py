@@ -37,7 +37,7 @@ def _run(script: str, *args: str, cheap: bool = False, **env: str) -> subprocess
      ["--checkpoint-every", "-1"], ["--backend", "mjwarp"],
      ["--agent", "pilot"], ["--stabiliser", "weights/stabiliser.npz"], ["--agent", "lander", "--stabiliser", "README.md"],
      ["--agent", "lander", "--stabiliser", "/nonexistent/stabiliser.npz"], ["--agent", "lander", "--resume", "/nonexistent"],
-     ["--agent", "stabiliser", "--memory", "on"], ["--agent", "lander", "--memory", "yes"]],
+     ["--agent", "stabiliser", "--memory", "frames"], ["--agent", "lander", "--memory", "on"]],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str]) -> None:
     proc = _run("train.py", *args)
@@ -270,6 +270,24 @@ def test_a_residuals_reach_is_recorded_and_a_run_without_a_base_has_none(tmp_pat
     (old / "config.json").write_text(json.dumps({"agent": "stabiliser", "base": "pid_ff", "devices": 1}))
     recorded = train._settings(parser.parse_args(["--resume", str(old), "--residual-scale", "0.25"]), parser)[0]
     assert recorded["residual_scale"] == 0.25
+
+
+def test_a_lander_run_from_before_the_frames_memory_reads_its_memory_on_as_latent(tmp_path: Path,
+                                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--memory on` was the latent memory before `--memory frames` came: such a run resumes as `latent` (and a
+    lander run from before --memory as `off`); a new lander run records the flag it was given."""
+    monkeypatch.syspath_prepend(str(ROOT))
+    import train
+
+    parser = train._parser()
+    for recorded, read in (({"memory": "on"}, "latent"), ({}, "off")):
+        old = tmp_path / f"old-{read}"
+        old.mkdir()
+        (old / "checkpoint.npz").write_bytes(b"")
+        (old / "config.json").write_text(json.dumps({"agent": "lander", "devices": 1} | recorded))
+        assert train._settings(parser.parse_args(["--resume", str(old), "--memory", read]), parser)[0]["memory"] == read
+    new = parser.parse_args(["--agent", "lander", "--memory", "frames", "--out", str(tmp_path / "new")])
+    assert train._settings(new, parser)[0]["memory"] == "frames"
 
 
 def _copy_run(run_folder: Path, to: Path) -> Path:
