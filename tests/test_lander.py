@@ -218,7 +218,8 @@ def test_a_lander_loop_state_round_trips_its_checkpoint_bit_for_bit(tmp_path) ->
     """Every leaf of the PPO loop state (the env's batched state among them: a resumed run continues from the very
     episodes it left), from random values of the real shapes; the epoch is a pure function of it."""
     base = NestLandingEnv(sea="calm", stabiliser="locked", task=SHORT, warmup_s=0.0, suite="degraded")
-    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8, ppo=PPOConfig(minibatches=1, fusion=CONFIGS["latent"]))
+    config = PPOTrainConfig(num_envs=2, rollout_steps=2, total_env_steps=8,
+                            ppo=PPOConfig(minibatches=1, fusion=CONFIGS["latent"]))
     init_fn, _ = make_train(LandingAutoReset(base), config)
     template = jax.eval_shape(init_fn, jax.random.PRNGKey(0))
     assert template.memory.shape == (2, 32)  # the lander's memory rides in the checkpoint
