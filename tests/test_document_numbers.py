@@ -991,6 +991,38 @@ def test_the_memory_paragraph_is_the_script_and_the_records(load_script) -> None
     assert config["memory"] == "on" and (config["envs"], config["seed"], len(metrics)) == (2048, 0, 150), config
 
 
+FRAMES = "h200-lander-frames"  # session 24, one H200: a lander trained with train.py --memory frames, to epoch 112
+
+
+def test_the_frames_lander_training_windows_are_what_the_script_prints(load_script) -> None:
+    """The frames memory's training, epoch for epoch against the shipped run and the latent memory's: every row
+    bench/training_windows.py prints for the windows BENCHMARKS.md names is in it, and the run is the shipped recipe."""
+    bench = load_script("bench/training_windows.py", "training_windows_for_frames")
+    lines = (ROOT / "BENCHMARKS.md").read_text(encoding="utf-8").splitlines()
+    runs = {"weights/lander_metrics.csv": ROOT / "weights/lander_metrics.csv"} | {
+        f"{name}/metrics.csv": ROOT / "bench/results" / name / "metrics.csv" for name in (MEMORY, FRAMES)}
+    for lo, hi in ((61, 80), (81, 100), (101, 112)):
+        for name, path in runs.items():
+            printed = bench.row(name, list(csv.DictReader(path.open())), lo, hi)
+            assert printed in lines, printed
+    config = json.loads((ROOT / "bench/results" / FRAMES / "config.json").read_text())
+    metrics = list(csv.DictReader((ROOT / "bench/results" / FRAMES / "metrics.csv").open()))
+    assert (config["memory"], config["envs"], config["seed"], config["sea"], len(metrics)) == ("frames", 2048, 0, "mixed", 112)
+    _check("BENCHMARKS.md", rf"ran {NUMBER} s for 15 epochs, the first\s+epoch ending at {NUMBER} s of the run's clock",
+           [float(re.search(r"done in (\d+) s", (ROOT / "bench/results" / FRAMES / "train_log.txt").read_text())[1]),
+            float(metrics[0]["wall_s"])])
+    paired = load_script("bench/paired_trials.py", "paired_trials_for_frames")
+    frames, shipped = (_eval_record(f"{FRAMES}/cpu_mission32_{name}.json.gz") for name in ("frames", "shipped"))
+    landed = [frames["summary"]["sea_states"][s]["outcomes"]["landed"] for s in PRESETS]
+    landed += [shipped["summary"]["sea_states"][s]["outcomes"]["landed"] for s in PRESETS]
+    _check("BENCHMARKS.md", rf"the frames lander at epoch 112 landed {NUMBER} / {NUMBER} / {NUMBER} of 32 against the "
+           rf"shipped lander's {NUMBER} / {NUMBER} / {NUMBER}\.", landed)
+    rows = paired.paired_landings(shipped["trials"], frames["trials"])
+    _check("BENCHMARKS.md", rf"shipped only against frames only: calm {NUMBER} against {NUMBER}, moderate {NUMBER} against "
+           rf"{NUMBER}, rough {NUMBER}\s+against {NUMBER} \(p = {NUMBER}, {NUMBER}, {NUMBER}\)",
+           [rows[s][k] for s in PRESETS for k in ("a_only", "b_only")] + [rows[s]["p_value"] for s in PRESETS])
+
+
 def test_the_200_trial_forced_out_rates_are_their_records() -> None:
     """The 200-trial sentence on one modality forced out: each run's landed % per sea state."""
     values = []
