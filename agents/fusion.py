@@ -31,7 +31,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from agents.lander_inference import LanderSpec, lander_latent, memory_size, policy_head, weight_shapes
+from agents.lander_inference import MODALITIES, LanderSpec, lander_latent, memory_size, policy_head, weight_shapes
 from agents.networks import HEAD_SCALE, mlp_apply, mlp_init
 
 Array = jax.Array
@@ -82,7 +82,8 @@ def fusion_init(key: Array, action_count: int, config: FusionConfig = FusionConf
             # learns what to recall: the gradient reaches it through the remembered latent (a "zero convolution")
             return jnp.zeros(shape, jnp.float32)
         scale = HEAD_SCALE if name == "policy_w2" else 1.0
-        rows = shape[0] // 2 if config.spec.memory == 2 and name.startswith("embed_") and name != "embed_nav_w" else shape[0]
+        patch_embedding = name in {f"embed_{modality}_w" for modality in MODALITIES}
+        rows = shape[0] // 2 if config.spec.memory == 2 and patch_embedding else shape[0]
         limit = scale * (3.0 / rows) ** 0.5
         weights = jax.random.uniform(keys[name], (rows, *shape[1:]), jnp.float32, -limit, limit)
         # the frames' change rows start at zero too, as the latent memory's embedding: read once learned

@@ -16,7 +16,7 @@ then (zero at the first decision), the frame stacking of pixel RL (Mnih et al. 2
 with no more tokens; pre-LayerNorm
 Transformer layers in which a dropped modality's tokens are masked out of attention as
 keys and out of the pooled latent (so whatever its pixels hold changes nothing); the
-masked mean of the tokens, LayerNorm'd, is the latent (and the next memory); a two-layer
+masked mean of the tokens, LayerNorm'd, is the latent (the latent memory's next one); a two-layer
 head gives one logit per discrete action (`nest_mjx.control.landers.ACTIONS`), the
 deployed action being the largest.
 
@@ -186,8 +186,9 @@ def remembered(obs: Mapping[str, Any], latent: Any, spec: LanderSpec, xp: Any) -
 
 
 def lander_latent(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec: LanderSpec, xp: Any) -> Any:
-    """The fused latent (..., D), which is also the next decision's memory: pre-LN Transformer layers, then the masked
-    mean of the tokens, LayerNorm'd. `memory` (..., `memory_size`): the previous latent, zeros at the first decision."""
+    """The fused latent (..., D) (with the latent memory, also the next decision's): pre-LN Transformer layers, then
+    the masked mean of the tokens, LayerNorm'd. `memory` (..., `memory_size`): what the previous decision left
+    (`remembered`), zeros at the first decision."""
     x, key_mask = lander_tokens(p, obs, memory, spec, xp)
     for i in range(layer_count(p)):
         x = x + _attention(p, i, _layer_norm(x, p[f"l{i}_ln1_g"], p[f"l{i}_ln1_b"], xp), key_mask, spec.heads, xp)
