@@ -42,7 +42,7 @@ from typing import IO, Any, NamedTuple
 
 from tqdm import tqdm
 
-from agents.atomic_file import fault_point, prepare_folder, write_atomically
+from agents.core.atomic_file import fault_point, prepare_folder, write_atomically
 from agents.lander_inference import MEMORY_KINDS, LanderSpec
 from nest_mjx.cli import (BACKEND_HELP, BACKEND_NAMES, RESIDUAL_BASES, SENSOR_SUITE_NAMES, OneLineParser, finite_float,
                           import_mjx_quietly, nonnegative_float, positive_float, positive_int, residual_scale, seed,
@@ -70,11 +70,11 @@ GAMMA = 0.5
 # simulation on the filters' alignment.
 EPISODE_STEPS = 6000
 LANDER_SUITE = "degraded"  # the lander trains with every degradation drawn per episode (dropouts 10 % per modality)
-IMITATION_SHARE = 0.6  # of the run's transitions over which the teacher's weight falls to its floor (agents.ppo)
+IMITATION_SHARE = 0.6  # of the run's transitions over which the teacher's weight falls to its floor (agents.ppo.loss)
 # The floor: 0.1 for a GPU-sized batch; 1 (no decay) below 256 envs, where the returns of so few envs are too noisy
 # a gradient to hold a policy on their own (CPU, 8 envs, the short test task: the greedy distance to the pad after
 # 4 s fell from 5.02 m to 2.13 m with the weight held at 1; with it falling to 0, 16 envs lost the teacher's 73 %
-# agreement again: agents/ppo.py).
+# agreement again: agents/ppo/loss.py).
 
 
 class Recipe(NamedTuple):
@@ -104,8 +104,8 @@ def stabiliser_recipe(settings: dict) -> Recipe:
     import jax
 
     from agents.export import actor_policy
-    from agents.sac import SACConfig
-    from agents.sac_train import SACTrainConfig, make_train
+    from agents.sac.learner import SACConfig
+    from agents.sac.train import SACTrainConfig, make_train
     from nest_mjx.control.stabilisers import linear_form
     from nest_mjx.envs.stabiliser import RESIDUAL_SCALE, make_training_env
     from nest_mjx.sensors.settling import WARMUP_S
@@ -167,11 +167,11 @@ def stabiliser_recipe(settings: dict) -> Recipe:
 def lander_recipe(settings: dict) -> Recipe:
     """The PPO lander on `nest_landing` over the deck the stabiliser file `settings["stabiliser"]` holds level."""
     from agents.export import lander_policy
-    from agents.fusion import FusionConfig
+    from agents.ppo.fusion import FusionConfig
     from agents.inference import Policy
-    from agents.ppo import PPOConfig
+    from agents.ppo.loss import PPOConfig
     from eval import policy_stabiliser
-    from agents.ppo_train import PPOTrainConfig, make_train
+    from agents.ppo.train import PPOTrainConfig, make_train
     from nest_mjx.envs.autoreset import LandingAutoReset
     from nest_mjx.envs.landing import NestLandingEnv
     from nest_mjx.sim.simulator import SimConfig
@@ -416,7 +416,7 @@ def _plan(args: argparse.Namespace, parser: OneLineParser) -> list[tuple[dict, s
 
 def _finished(checkpoint: str) -> bool:
     """Whether the checkpoint is the last of its run (its final save, or the stop at --max-minutes)."""
-    from agents.checkpoint import checkpoint_extra
+    from agents.core.checkpoint import checkpoint_extra
 
     try:
         return bool(checkpoint_extra(checkpoint).get("finished", False))
@@ -542,7 +542,7 @@ def _train(settings: dict, folder: str, resumed: bool, args: argparse.Namespace,
     """One agent's run: build, restore on resume, train with progress and checkpoints, export; exit status."""
     import jax
 
-    from agents.checkpoint import load_checkpoint, save_checkpoint
+    from agents.core.checkpoint import load_checkpoint, save_checkpoint
 
     start = time.perf_counter()
     recipe = _recipe(settings, folder, resumed, parser)

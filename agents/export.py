@@ -7,17 +7,17 @@ Only the deterministic path is exported: the torso layers and the mean head, so
 the file holds a plain MLP obs_dim -> hidden... -> action_dim (the paper's
 10 -> 128 -> 128 -> 64 -> 64 -> 2) whose tanh output is the action in (-1, 1),
 rescaled to [action_low, action_high]. The normaliser goes in as the mean and the
-floored std that `agents.normalizer.normalize` divides by.
+floored std that `agents.core.normalizer.normalize` divides by.
 """
 
 import jax
 import numpy as np
 
-from agents import networks
-from agents.fusion import FusionConfig, encoder_weights
+from agents.core import networks
+from agents.ppo.fusion import FusionConfig, encoder_weights
 from agents.inference import Policy
 from agents.lander_inference import LanderPolicy
-from agents.normalizer import NormalizerState, std
+from agents.core.normalizer import NormalizerState, std
 
 
 def _f32(x: float | jax.Array) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from agents.networks import ACTIVATIONS
+from agents.core.networks import ACTIVATIONS
 from agents.inference import Policy, base_command
 from agents.lander_inference import LanderPolicy, LanderSpec, lander_step
 

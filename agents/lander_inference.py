@@ -3,7 +3,7 @@
 This module imports numpy and the standard library only, so a UAV can run the lander
 without JAX. The forward pass (`lander_step`) is written once over an array module
 `xp`: numpy here (`LanderPolicy`), jax.numpy in training and evaluation
-(`agents.fusion`), so the deployed lander is the trained one by construction.
+(`agents.ppo.fusion`), so the deployed lander is the trained one by construction.
 
 The network: each modality's image cut into patches (`patches`), each patch embedded
 linearly plus a position and a modality embedding; one token for the UAV's own

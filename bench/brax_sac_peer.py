@@ -125,7 +125,7 @@ class EfficacyTap(Wrapper):
         state = self.env.step(state.replace(info=info), action)
         finite = jnp.isfinite(state.reward) & jnp.all(jnp.isfinite(state.obs), -1) & jnp.all(
             jnp.isfinite(state.info["last_obs"]), -1)
-        valid = finite & ~state.info["nonfinite"]  # agents.sac_train's validity, as far as the env shows it
+        valid = finite & ~state.info["nonfinite"]  # agents.sac.train's validity, as far as the env shows it
         masked = lambda x: jnp.sum(jnp.where(valid, x, 0.0))  # noqa: E731
         tap = tap + jnp.stack([*(masked(state.metrics[k]) for k in TAP_KEYS), masked(1.0), masked(state.reward)])
 
@@ -296,9 +296,9 @@ def make_env(settings: dict, every: int, curve: Curve, cold_mask: bool = False) 
 
 
 def run_ours(settings: dict, recipe: Any, curve: Curve, minutes: float | None) -> tuple[dict, Any]:
-    """agents.sac_train as train.py drives it (an epoch, then its metrics on the host; with `minutes`, stopping after
+    """agents.sac.train as train.py drives it (an epoch, then its metrics on the host; with `minutes`, stopping after
     the epoch that passes them, as train.py --max-minutes): (result, policy)."""
-    from agents.sac_train import make_train
+    from agents.sac.train import make_train
 
     config = recipe.config
     init_fn, epoch_fn = make_train(make_env(settings, config.steps_per_epoch, curve), config)
@@ -366,9 +366,9 @@ def breakdown(settings: dict, config: Any, reps: int) -> dict:
     from brax.training.acme import running_statistics, specs
     from brax.training.agents.sac import losses as sac_losses
 
-    from agents import normalizer
-    from agents.replay import Transition, insert, replay_init, sample
-    from agents.sac import sac_init, sac_update
+    from agents.core import normalizer
+    from agents.sac.replay import Transition, insert, replay_init, sample
+    from agents.sac.learner import sac_init, sac_update
     from nest_mjx.envs.stabiliser import make_training_env
 
     cfg, n, cap, updates = config.sac, config.num_envs, config.buffer_capacity, config.updates_per_step

@@ -18,8 +18,8 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
-from agents.replay import Transition, insert, replay_init, sample
-from agents.sac import SACConfig, sac_init, sac_update
+from agents.sac.replay import Transition, insert, replay_init, sample
+from agents.sac.learner import SACConfig, sac_init, sac_update
 from nest_mjx.envs.stabiliser import make_training_env
 from timing import timed  # bench/timing.py: the scripts run as python bench/<name>.py
 

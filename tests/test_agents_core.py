@@ -6,8 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents import networks, normalizer, replay, sac
-from agents.adam import adam_init, adam_update, clip_by_global_norm
+from agents.core import networks, normalizer
+from agents.sac import learner as sac, replay
+from agents.core.adam import adam_init, adam_update, clip_by_global_norm
 from agents.export import actor_policy
 from agents.inference import FORMAT_VERSION, Policy
 

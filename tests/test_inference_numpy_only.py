@@ -114,7 +114,7 @@ def test_the_jax_policy_eval_runs_matches_the_numpy_policy_on_the_shipped_weight
 
 def test_the_shipped_weights_load_through_inference_with_the_papers_architecture():
     from agents.inference import Policy
-    from agents.sac import SACConfig
+    from agents.sac.learner import SACConfig
 
     policy = Policy.load(str(SHIPPED))
     config = SACConfig()

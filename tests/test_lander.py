@@ -23,14 +23,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from agents import normalizer
-from agents.checkpoint import load_checkpoint, save_checkpoint
+from agents.core import normalizer
+from agents.core.checkpoint import load_checkpoint, save_checkpoint
 from agents.export import lander_policy
-from agents.fusion import FusionConfig, fusion_init, heads, latent
+from agents.ppo.fusion import FusionConfig, fusion_init, heads, latent
 from agents.jax_policy import JaxLander
 from agents.lander_inference import MEMORY_KINDS, MODALITIES, LanderPolicy, LanderSpec, remembered
-from agents.ppo import PPOConfig, gae
-from agents.ppo_train import PPOTrainConfig, make_train, next_memory
+from agents.ppo.loss import PPOConfig, gae
+from agents.ppo.train import PPOTrainConfig, make_train, next_memory
 from nest_mjx.control.landers import ACTIONS
 from nest_mjx.envs.autoreset import LandingAutoReset
 from nest_mjx.envs.landing import NestLandingEnv
@@ -62,7 +62,7 @@ def _export(kind: str) -> tuple[dict, LanderPolicy, normalizer.NormalizerState]:
     encoder = params["encoder"]
     # Untrained heads are scaled down: scale the policy's last layer up so that the logits differ visibly.
     encoder["policy_w2"] = encoder["policy_w2"] * 100.0
-    # A fresh lander's memory starts unread (agents.fusion): give it weights, as if trained.
+    # A fresh lander's memory starts unread (agents.ppo.fusion): give it weights, as if trained.
     read = ["embed_memory_w"] if kind == "latent" else [f"embed_{name}_w" for name in MODALITIES]
     for i, name in enumerate(read):
         rows = encoder[name].shape[0] // (1 if kind == "latent" else 2)

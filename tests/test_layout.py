@@ -63,6 +63,42 @@ def test_agents_never_import_the_simulator_or_the_ocean():
         assert {_unit(m) for m in _project_imports(path)} <= {"agents"}, path
 
 
+# Within agents: each part and the agents parts it may import besides itself. The trainers (sac, ppo) stand apart;
+# what runs a trained policy (inference, lander_inference, jax_policy) imports no trainer.
+AGENTS_ALLOWED: dict[str, set[str]] = {
+    "inference": {"lander_inference"},
+    "lander_inference": {"inference"},
+    "jax_policy": {"core", "inference", "lander_inference"},
+    "core": {"inference"},
+    "sac": {"core"},
+    "ppo": {"core", "inference", "lander_inference", "jax_policy"},
+    "export": {"core", "inference", "lander_inference", "ppo"},
+}
+MAX_MODULES_PER_PACKAGE = 12  # past a dozen modules, a package is split into subpackages by concern
+
+
+def _agents_part(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_the_agents_trainers_stand_apart():
+    for path in _files("agents"):
+        part = _agents_part(".".join(path.relative_to(ROOT).with_suffix("").parts))
+        if part == "__init__":
+            assert not _project_imports(path), path
+            continue
+        imported = {_agents_part(m) for m in _project_imports(path)} - {part, "__init__"}
+        assert imported <= AGENTS_ALLOWED[part], (path, imported - AGENTS_ALLOWED[part])
+
+
+def test_no_package_holds_more_than_a_dozen_modules():
+    for package in ("waves", "nest_mjx", "agents"):
+        for folder in [ROOT / package, *(p.parent for p in (ROOT / package).rglob("*/__init__.py"))]:
+            modules = [p for p in folder.glob("*.py") if p.name != "__init__.py"]
+            assert len(modules) <= MAX_MODULES_PER_PACKAGE, (folder, len(modules))
+
+
 def test_nest_mjx_layers_import_downward_only():
     seen = set()
     for path in _files("nest_mjx"):

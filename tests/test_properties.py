@@ -10,7 +10,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.replay import Transition, insert, replay_init, sample
+from agents.sac.replay import Transition, insert, replay_init, sample
 from nest_mjx.nest.kinematics import (
     TILT_SEARCH_LIMIT,
     NestGeometry,

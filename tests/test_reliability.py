@@ -34,14 +34,14 @@ def _load_policy(path: str) -> dict[str, np.ndarray]:
 
 
 def _load_checkpoint(path: str) -> dict[str, np.ndarray]:
-    from agents.checkpoint import load_checkpoint
+    from agents.core.checkpoint import load_checkpoint
 
     state, _ = load_checkpoint(path, _small_state())
     return {"w": np.asarray(state["actor"]["w"]), "steps": np.asarray(state["steps"])}
 
 
 def _save_checkpoint(path: str) -> None:
-    from agents.checkpoint import save_checkpoint
+    from agents.core.checkpoint import save_checkpoint
 
     save_checkpoint(path, _small_state(), {"rows": []})
 

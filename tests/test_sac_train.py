@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from brax.envs.base import Env, State
 
-from agents.sac import SACConfig, TrainState, greedy_action
-from agents.checkpoint import load_checkpoint, save_checkpoint
-from agents.sac_train import LoopState, SACTrainConfig, make_train, train_loop
+from agents.sac.learner import SACConfig, TrainState, greedy_action
+from agents.core.checkpoint import load_checkpoint, save_checkpoint
+from agents.sac.train import LoopState, SACTrainConfig, make_train, train_loop
 
 DT = 0.1
 HORIZON = 50

@@ -128,7 +128,7 @@ class _Trainer:
     def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
         import jax
 
-        import agents.sac_train as sac_train
+        import agents.sac.train as sac_train
 
         monkeypatch.syspath_prepend(str(ROOT))
         import train
@@ -403,9 +403,9 @@ def test_kills_and_a_full_disk_then_resume_equal_the_uninterrupted_run(
     run_folder: Path, stopped_in_epoch_2: Path, trainer, tmp_path: Path, capsys: pytest.CaptureFixture,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import agents.atomic_file as atomic_file
+    import agents.core.atomic_file as atomic_file
 
-    # run_folder: the same run uninterrupted. Each kill is os._exit(137) at a fault point (agents/atomic_file.py),
+    # run_folder: the same run uninterrupted. Each kill is os._exit(137) at a fault point (agents/core/atomic_file.py),
     # from the checkpoint after epoch 2 of 3 on.
     folder = tmp_path / "killed"
     shutil.copytree(stopped_in_epoch_2, folder)

@@ -27,11 +27,11 @@ little for smooth commands (a_t: the command sent to the platform).
 computed from the same sensor readings (its integral kept in `info["base_memory"]`), plus
 `residual_scale` (default `RESIDUAL_SCALE`) x the action, so a zero action is the baseline and learning starts from it
 instead of from an untrained network's commands. The exported file holds the base in linear
-form (`stabilisers.linear_form`), so eval.py and numpy inference run the same composition. The logged metrics (`State.metrics`) count only the steps the evaluation
-scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the tilts are zeroed outside
+form (`stabilisers.linear_form`), so eval.py and numpy inference run the same composition.
+The logged metrics (`State.metrics`) count only the steps the evaluation scores, from `WARMUP_S` after power-on (`scored` is 1 there, else 0, and the tilts are zeroed outside
 it), so the training efficacy is the evaluation's measure and not diluted by the cold start every
 episode begins with. The trainer learns from the same steps by default: until `learn_after_s`
-(`WARMUP_S` unless given) the state's `info["cold_start"]` is set and `agents.sac_train` keeps its
+(`WARMUP_S` unless given) the state's `info["cold_start"]` is set and `agents.sac.train` keeps its
 transitions out of the buffer. In the filters' first seconds the readings are degrees and degrees
 per second off, and their gains settle over tens of seconds; a memoryless policy fed that mixture
 of filter ages learned badly (a 2-minute H200 run at 0.69 deg, where the policy trained on settled

@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the toy env of test_sac_train
 
-from agents.replay import Transition  # noqa: E402
-from agents.sac import SACConfig, sac_init, sac_update  # noqa: E402
-from agents.sac_train import SACTrainConfig, make_train  # noqa: E402
+from agents.sac.replay import Transition  # noqa: E402
+from agents.sac.learner import SACConfig, sac_init, sac_update  # noqa: E402
+from agents.sac.train import SACTrainConfig, make_train  # noqa: E402
 from nest_mjx.evaluation.trials import run_trials  # noqa: E402
 from nest_mjx.sharding import data_mesh, place  # noqa: E402
 from test_sac_train import PointMass  # noqa: E402

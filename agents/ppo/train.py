@@ -1,9 +1,9 @@
 """PPO training loop for the lander over batched `nest_landing`: config, loop state, one jitted epoch.
 
-PureJaxRL style, as `agents.sac_train`: `make_train(env, config)` returns `init_fn` and
+PureJaxRL style, as `agents.sac.train`: `make_train(env, config)` returns `init_fn` and
 `epoch_fn`; one `epoch_fn` call is one jitted program: a scan of `rollout_steps` batched
 decisions, GAE over them, then `update_epochs` passes of `minibatches` Adam steps on the
-PPO loss (`agents.ppo`). Checkpoints are `agents.checkpoint`'s, exact to the bit.
+PPO loss (`agents.ppo.loss`). Checkpoints are `agents.core.checkpoint`'s, exact to the bit.
 
 Env contract (`nest_mjx.envs.autoreset.LandingAutoReset` around a `NestLandingEnv`
 keeps it): batched over B = num_envs, discrete actions (B,) int, episodes that end by
@@ -32,13 +32,13 @@ import jax
 import jax.numpy as jnp
 from brax.envs.base import Env, State
 
-from agents import normalizer
-from agents.loop import masked_sum, ratio, seeded_init
-from agents.adam import AdamState, adam_init, adam_update
-from agents.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
+from agents.core import normalizer
+from agents.core.loop import masked_sum, ratio, seeded_init
+from agents.core.adam import AdamState, adam_init, adam_update
+from agents.ppo.fusion import encoder_weights, fusion_init, heads, latent, privileged_features
 from agents.jax_policy import lander_action
 from agents.lander_inference import LanderSpec, memory_size, remembered
-from agents.ppo import Batch, PPOConfig, gae, ppo_loss
+from agents.ppo.loss import Batch, PPOConfig, gae, ppo_loss
 
 Array = jax.Array
 Metrics = dict[str, Array]

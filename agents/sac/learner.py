@@ -25,10 +25,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from agents import networks
-from agents.adam import AdamState, adam_init, adam_update, global_norm
-from agents.normalizer import NormalizerState, normalize, normalizer_init
-from agents.replay import Transition
+from agents.core import networks
+from agents.core.adam import AdamState, adam_init, adam_update, global_norm
+from agents.core.normalizer import NormalizerState, normalize, normalizer_init
+from agents.sac.replay import Transition
 
 Array = jax.Array
 

@@ -21,7 +21,7 @@ head, which must tell the velocity relative to the pad, a thing one frame cannot
 the frames need no such help (their change is an input of the patch embeddings).
 
 The last two are training aids that never reach the deployed lander: the auxiliary
-detector (`agents.fusion`) and a DAgger-style teacher term (Ross et al. 2011): the
+detector (`agents.ppo.fusion`) and a DAgger-style teacher term (Ross et al. 2011): the
 scripted ground-truth lander labels the states the student itself visits, and its
 weight falls linearly over `imitation_steps` transitions to `imitation_floor` of itself.
 The floor is there because, measured on the CPU (16 envs, calm, 60 epochs of 256
@@ -38,7 +38,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from agents.fusion import AUX_OFFSET_SCALE, AUX_VELOCITY_SCALE, FusionConfig, heads, latent
+from agents.ppo.fusion import AUX_OFFSET_SCALE, AUX_VELOCITY_SCALE, FusionConfig, heads, latent
 
 Array = jax.Array
 

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from agents.atomic_file import write_atomically
+from agents.core.atomic_file import write_atomically
 from agents.inference import read_npz
 
 PyTree = Any

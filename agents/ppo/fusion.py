@@ -15,7 +15,7 @@ Parameters: {"encoder": the exported weights (a flat dict, the file's names),
   carry one; the velocity is what only the memory (the previous latent or frames) can
   tell, so it makes the latent carry the pad's motion too.
 
-Init: LeCun-uniform weights (`agents.networks`), zero biases, unit LayerNorm gains,
+Init: LeCun-uniform weights (`agents.core.networks`), zero biases, unit LayerNorm gains,
 position and modality embeddings N(0, 0.02), the memory's embedding zero (the latent's, and
 the frames' change rows of each patch embedding: `fusion_init`);
 the policy head's last layer is scaled down (`networks.HEAD_SCALE`) so an untrained
@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 
 from agents.lander_inference import MODALITIES, LanderSpec, lander_latent, memory_size, policy_head, weight_shapes
-from agents.networks import HEAD_SCALE, mlp_apply, mlp_init
+from agents.core.networks import HEAD_SCALE, mlp_apply, mlp_init
 
 Array = jax.Array
 Params = dict[str, Any]

@@ -1,4 +1,4 @@
-"""SAC training loop over a batched Brax env: config, loop state, one jitted epoch (checkpoints: `agents.checkpoint`).
+"""SAC training loop over a batched Brax env: config, loop state, one jitted epoch (checkpoints: `agents.core.checkpoint`).
 
 PureJaxRL style: `make_train(env, config)` returns `init_fn` and `epoch_fn`; one
 `epoch_fn` call is a single jitted program that scans `steps_per_epoch` batched
@@ -40,10 +40,10 @@ import jax
 import jax.numpy as jnp
 from brax.envs.base import Env, State
 
-from agents import normalizer
-from agents.loop import masked_sum, ratio, seeded_init
-from agents.replay import ReplayBuffer, Transition, insert, replay_init, sample
-from agents.sac import SACConfig, TrainState, explore_action, sac_init, sac_update
+from agents.core import normalizer
+from agents.core.loop import masked_sum, ratio, seeded_init
+from agents.sac.replay import ReplayBuffer, Transition, insert, replay_init, sample
+from agents.sac.learner import SACConfig, TrainState, explore_action, sac_init, sac_update
 
 Array = jax.Array
 PyTree = Any
@@ -130,7 +130,7 @@ def _check_env_state(state: State, num_envs: int) -> None:
     """Trace-time check that the env follows the contract in this module's docstring."""
     for key in ("truncation", "last_obs"):
         if key not in state.info:
-            raise ValueError(f"env state.info lacks '{key}': see agents.sac_train's env contract")
+            raise ValueError(f"env state.info lacks '{key}': see agents.sac.train's env contract")
     if state.obs.ndim != 2 or state.obs.shape[0] != num_envs:
         raise ValueError(f"env obs has shape {state.obs.shape}; expected (num_envs={num_envs}, obs_dim)")
 

@@ -1,0 +1,2 @@
+"""What both trainers share: Adam, running normalisers, MLPs, the loop's masked statistics, checkpoints and atomic
+writes."""
