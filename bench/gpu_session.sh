@@ -6,6 +6,7 @@
 # Usage (device machine): bash bench/gpu_session.sh OUT TRAIN_MINUTES STAGE...
 #   stages: sim fft sweepsmall coldstart tune train residualgrid lander paper trials1000 ideal landingbench missions
 #           decks degrade brax suite extreme notebooks warpinstall warpsim backendtrain guidancegrid cpupeer padblind
+#           landerrun
 set -u
 root=$1
 out=$root/work  # packed into $root/results.tgz at the end, then removed
@@ -84,11 +85,33 @@ for stage in $stages; do
                 step 290 "missions_$l" env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller sac \
                     --trials "${MISSION_TRIALS:-200}" --lander "$lander" --quiet --json "$out/mission_$l.json"
             done ;;
-        decks)  # issue 13: both reference landers on every baseline deck, MISSION_TRIALS per sea state; four evaluations
-            # at once (their compiles are CPU-bound and only outcomes are kept, no timing), each logged to OUT/deck_C_L.log
-            for c in locked pid feedforward pid_ff; do for l in scripted classical; do echo "$c $l"; done; done |
-                step 590 decks xargs -P 4 -L 1 bash -c 'XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller "$2" \
-                    --trials "$0" --lander "$3" --quiet --json "$1/deck_$2_$3.json" > "$1/deck_$2_$3.log" 2>&1; echo "$2 $3 exit $?"' \
+        landerrun)  # issue 14: a lander trained as the shipped one (weights/README.md) plus LANDER_FLAGS (e.g. "--memory
+            # frames") to its last epoch, in the ignored runs/lander_run: each call on one warm machine resumes it from
+            # its checkpoint (every 30 s), so give every call the whole 600 s; once its checkpoint says finished,
+            # MISSION_TRIALS (default 1000) trials per sea state on the SAC deck (H100: ~255-300 s; H200: slower)
+            run=runs/lander_run
+            finished() { python3 -c "import sys; from agents.core.checkpoint import checkpoint_extra as e; \
+sys.exit(0 if e('$run/checkpoint.npz').get('finished') else 1)" 2>/dev/null; }
+            if [ ! -f "$run/checkpoint.npz" ]; then
+                step 560 lander_run env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 train.py --agent lander --sea mixed \
+                    ${LANDER_FLAGS:-} --checkpoint-every 30 --out "$run" --quiet
+            elif ! finished; then
+                step 560 lander_run_resume env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 train.py --resume "$run" \
+                    --checkpoint-every 30 --quiet
+            fi
+            cp "$run"/config.json "$run"/metrics.csv "$run"/learning_curve.png "$run"/policy.npz "$run"/log.txt "$out/" 2>/dev/null
+            if finished && [ ! -f runs/lander_run_missions.json ]; then
+                step 560 lander_run_missions env XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller sac \
+                    --trials "${MISSION_TRIALS:-1000}" --lander "$run/policy.npz" --quiet --json runs/lander_run_missions.json
+            fi
+            cp runs/lander_run_missions.json "$out/" 2>/dev/null ;;
+        decks)  # issues 13, 14: each of DECK_LANDERS (default "scripted classical"; "learned" is weights/lander.npz) on
+            # every baseline deck, MISSION_TRIALS per sea state; four evaluations at once (their compiles are CPU-bound
+            # and only outcomes are kept, no timing), each logged to OUT/deck_C_L.log
+            for c in locked pid feedforward pid_ff; do for l in ${DECK_LANDERS:-scripted classical}; do echo "$c $l"; done; done |
+                step 590 decks xargs -P 4 -L 1 bash -c 'lander=$([ "$3" = learned ] && echo weights/lander.npz || echo "$3");
+                    XLA_PYTHON_CLIENT_PREALLOCATE=false python3 eval.py --controller "$2" --trials "$0" --lander "$lander" \
+                    --quiet --json "$1/deck_$2_$3.json" > "$1/deck_$2_$3.log" 2>&1; echo "$2 $3 exit $?"' \
                     "${MISSION_TRIALS:-200}" "$out" ;;
         degrade)  # issue 14: the shipped lander with one modality forced out, MISSION_TRIALS per sea state
             for m in visual thermal lidar; do

@@ -3,6 +3,7 @@ exists skipped (the resume), and the summary's tables from the records. No bench
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -60,3 +61,16 @@ def test_python_m_bench_is_the_runner(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert json.loads((tmp_path / "summary.json").read_text())["records"]["waves"] == record
+
+
+def test_the_gpu_session_script_parses_and_runs_every_stage_its_usage_names():
+    """bench/gpu_session.sh is what a GPU call runs: a syntax error or a stage named but missing costs device time."""
+    script = ROOT / "bench" / "gpu_session.sh"
+    assert subprocess.run(["bash", "-n", str(script)], capture_output=True).returncode == 0
+    lines = script.read_text(encoding="utf-8").splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("#   stages:"))
+    usage = itertools.takewhile(lambda line: line.startswith("#      "), lines[start + 1:])
+    named = set(lines[start].removeprefix("#   stages:").split()) | {w for line in usage for w in line[1:].split()}
+    branches = {line.strip().split(")")[0] for line in lines
+                if line.startswith("        ") and not line.startswith("         ") and ")" in line.split()[0]}
+    assert named == branches - {"*"}, (named ^ (branches - {"*"}))
