@@ -72,6 +72,11 @@ class LanderSpec:
             raise ValueError(f"{modality} images {shape[:2]} do not divide into {ph}x{pw} patches")
         return (height // ph) * (width // pw), ph * pw * channels
 
+    @property
+    def memory_kind(self) -> str:
+        """The memory by name (`MEMORY_KINDS[memory]`): "none", "latent" or "frames"."""
+        return MEMORY_KINDS[self.memory]
+
     def image_shape(self, modality: str) -> tuple[int, int, int]:
         """(H, W, C) of a modality's image as the network reads it (thermal and LiDAR have one channel)."""
         shape = getattr(self, f"{modality}_shape")
@@ -79,7 +84,7 @@ class LanderSpec:
 
     def embedding_rows(self, modality: str) -> int:
         """Inputs per patch token: its values, and with the frames memory their change since the previous frame."""
-        return self.tokens(modality)[1] * (2 if self.memory == 2 else 1)
+        return self.tokens(modality)[1] * (2 if self.memory_kind == "frames" else 1)
 
 
 def patches(image: Any, patch: tuple[int, int], xp: Any) -> Any:
@@ -130,11 +135,11 @@ def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spe
     is embedded with its change since the previous decision's image (zero at an episode's first)."""
     tokens, masks = [], []
     images = _images(obs, spec)
-    if spec.memory == 2:
+    if spec.memory_kind == "frames":
         previous, seen = _previous_images(memory, spec)
     for i, name in enumerate(MODALITIES):
         x = patches(images[name], spec.patch(name), xp)
-        if spec.memory == 2:
+        if spec.memory_kind == "frames":
             change = seen[..., None, None] * (images[name] - previous[name])
             x = xp.concatenate([x, patches(change, spec.patch(name), xp)], axis=-1)
         x = x @ p[f"embed_{name}_w"] + p[f"embed_{name}_b"]
@@ -145,7 +150,7 @@ def lander_tokens(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spe
     always = xp.ones(nav.shape[:-1] + (1,), bool)  # the navigation and memory tokens are never masked
     tokens.append((nav @ p["embed_nav_w"] + p["embed_nav_b"] + p["modality"][len(MODALITIES)])[..., None, :])
     masks.append(always)
-    if spec.memory == 1:
+    if spec.memory_kind == "latent":
         recalled = memory @ p["embed_memory_w"] + p["embed_memory_b"] + p["modality"][len(MODALITIES) + 1]
         tokens.append(recalled[..., None, :])
         masks.append(always)
@@ -171,15 +176,15 @@ def layer_count(p: Mapping[str, Any]) -> int:
 def memory_size(spec: LanderSpec, width: int) -> int:
     """The length of the lander's memory: 0; the latent's width; or every modality's image and one flag (frames)."""
     frames = sum(math.prod(spec.image_shape(name)) for name in MODALITIES) + 1
-    return (0, width, frames)[spec.memory]
+    return {"none": 0, "latent": width, "frames": frames}[spec.memory_kind]
 
 
 def remembered(obs: Mapping[str, Any], latent: Any, spec: LanderSpec, xp: Any) -> Any:
     """The memory this decision leaves for the next one (..., `memory_size`): nothing, its latent, or its images
     (flattened, as the network reads them) and a 1 (there was a previous decision)."""
-    if spec.memory == 1:
+    if spec.memory_kind == "latent":
         return latent
-    if spec.memory == 0:
+    if spec.memory_kind == "none":
         return latent[..., :0]
     flat = [image.reshape(*image.shape[:-3], -1) for image in _images(obs, spec).values()]
     return xp.concatenate([*flat, xp.ones_like(flat[0][..., :1])], axis=-1)
@@ -214,13 +219,13 @@ def lander_step(p: Mapping[str, Any], obs: Mapping[str, Any], memory: Any, spec:
 
 def weight_shapes(spec: LanderSpec, width: int, mlp: int, layers: int, actions: int) -> dict[str, tuple[int, ...]]:
     """Every weight's shape for a network of these sizes (the format's definition of the weights)."""
-    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1 + (spec.memory == 1), width)}
+    shapes: dict[str, tuple[int, ...]] = {"modality": (len(MODALITIES) + 1 + (spec.memory_kind == "latent"), width)}
     for name in MODALITIES:
         count = spec.tokens(name)[0]
         shapes |= {f"embed_{name}_w": (spec.embedding_rows(name), width), f"embed_{name}_b": (width,),
                    f"pos_{name}": (count, width)}
     shapes |= {"embed_nav_w": (spec.nav_dim, width), "embed_nav_b": (width,)}
-    if spec.memory == 1:
+    if spec.memory_kind == "latent":
         shapes |= {"embed_memory_w": (width, width), "embed_memory_b": (width,)}
     for i in range(layers):
         shapes |= {f"l{i}_ln1_g": (width,), f"l{i}_ln1_b": (width,), f"l{i}_wqkv": (width, 3 * width),

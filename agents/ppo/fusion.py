@@ -58,7 +58,7 @@ class FusionConfig:
     @property
     def aux_outputs(self) -> int:
         """The auxiliary head's outputs: `AUX_OUTPUTS`, and the relative velocity's 3 with memory."""
-        return AUX_OUTPUTS + 3 * (self.spec.memory > 0)
+        return AUX_OUTPUTS + 3 * (self.spec.memory_kind != "none")
 
     @property
     def memory_size(self) -> int:
@@ -83,7 +83,7 @@ def fusion_init(key: Array, action_count: int, config: FusionConfig = FusionConf
             return jnp.zeros(shape, jnp.float32)
         scale = HEAD_SCALE if name == "policy_w2" else 1.0
         patch_embedding = name in {f"embed_{modality}_w" for modality in MODALITIES}
-        rows = shape[0] // 2 if config.spec.memory == 2 and patch_embedding else shape[0]
+        rows = shape[0] // 2 if config.spec.memory_kind == "frames" and patch_embedding else shape[0]
         limit = scale * (3.0 / rows) ** 0.5
         weights = jax.random.uniform(keys[name], (rows, *shape[1:]), jnp.float32, -limit, limit)
         # the frames' change rows start at zero too, as the latent memory's embedding: read once learned

@@ -118,7 +118,7 @@ def ppo_loss(
     seen_loss = _mean(jnp.mean(binary_cross_entropy(aux[..., :3], batch.seen), axis=-1), w)
     offset_loss = _mean(jnp.mean(jnp.square(aux[..., 3:6] - batch.pad_offset / AUX_OFFSET_SCALE), axis=-1), w)
     velocity_loss = (_mean(jnp.mean(jnp.square(aux[..., 6:9] - batch.rel_vel / AUX_VELOCITY_SCALE), axis=-1), w)
-                     if config.fusion.spec.memory else jnp.zeros(()))
+                     if config.fusion.spec.memory_kind != "none" else jnp.zeros(()))
     teacher_loss = _mean(-jnp.take_along_axis(log_pi, batch.teacher[..., None], axis=-1)[..., 0], w)
     loss = (policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy
             + config.aux_coef * (seen_loss + offset_loss + velocity_loss) + imitation * teacher_loss)
