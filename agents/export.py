@@ -14,10 +14,10 @@ import jax
 import numpy as np
 
 from agents.core import networks
-from agents.ppo.fusion import FusionConfig, encoder_weights
+from agents.core.normalizer import NormalizerState, std
 from agents.inference import Policy
 from agents.lander_inference import LanderPolicy
-from agents.core.normalizer import NormalizerState, std
+from agents.ppo.fusion import FusionConfig, encoder_weights
 
 
 def _f32(x: float | jax.Array) -> np.ndarray:

@@ -20,10 +20,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from agents.export import lander_policy  # noqa: E402
-from agents.ppo.fusion import FusionConfig, fusion_init  # noqa: E402
-from agents.inference import load_lander  # noqa: E402
 from agents.core.normalizer import normalizer_init  # noqa: E402
+from agents.export import lander_policy  # noqa: E402
+from agents.inference import load_lander  # noqa: E402
+from agents.ppo.fusion import FusionConfig, fusion_init  # noqa: E402
 from agents.ppo.train import make_greedy_flight  # noqa: E402
 from nest_mjx.control.landers import ACTIONS  # noqa: E402
 from nest_mjx.envs.autoreset import HoldDecided  # noqa: E402

@@ -24,8 +24,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import jax  # noqa: E402
 
-from agents.ppo.fusion import FusionConfig  # noqa: E402
 from agents.lander_inference import MEMORY_KINDS, LanderSpec  # noqa: E402
+from agents.ppo.fusion import FusionConfig  # noqa: E402
 from agents.ppo.loss import PPOConfig  # noqa: E402
 from agents.ppo.train import PPOTrainConfig, lander_weights, make_greedy_flight, make_train, start_states  # noqa: E402
 from nest_mjx.envs.autoreset import HoldDecided, LandingAutoReset  # noqa: E402

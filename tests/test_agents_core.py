@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from agents.core import networks, normalizer
-from agents.sac import learner as sac, replay
 from agents.core.adam import adam_init, adam_update, clip_by_global_norm
 from agents.export import actor_policy
 from agents.inference import FORMAT_VERSION, Policy
+from agents.sac import learner as sac
+from agents.sac import replay
 
 # Jitted entry points: eager dispatch compiles every op separately, which is slower on CPU.
 sac_init = jax.jit(sac.sac_init, static_argnums=(1, 2))

@@ -26,9 +26,9 @@ import pytest
 from agents.core import normalizer
 from agents.core.checkpoint import load_checkpoint, save_checkpoint
 from agents.export import lander_policy
-from agents.ppo.fusion import FusionConfig, fusion_init, heads, latent
 from agents.jax_policy import JaxLander
 from agents.lander_inference import MEMORY_KINDS, MODALITIES, LanderPolicy, LanderSpec, remembered
+from agents.ppo.fusion import FusionConfig, fusion_init, heads, latent
 from agents.ppo.loss import PPOConfig, gae
 from agents.ppo.train import PPOTrainConfig, make_train, next_memory
 from nest_mjx.control.landers import ACTIONS

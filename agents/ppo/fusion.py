@@ -31,8 +31,8 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from agents.lander_inference import MODALITIES, LanderSpec, lander_latent, memory_size, policy_head, weight_shapes
 from agents.core.networks import HEAD_SCALE, mlp_apply, mlp_init
+from agents.lander_inference import MODALITIES, LanderSpec, lander_latent, memory_size, policy_head, weight_shapes
 
 Array = jax.Array
 Params = dict[str, Any]
@@ -103,14 +103,15 @@ def encoder_weights(params: Params, nav_mean: Array, nav_std: Array) -> dict[str
 
 def latent(params: Params, obs: Mapping[str, Array], memory: Array, nav_mean: Array, nav_std: Array,
            config: FusionConfig) -> Array:
-    """The fused latent (..., width) of a (batched) `nest_landing` observation and the lander's memory (the previous
-    decision's latent, zeros at an episode's first; (..., 0) for a memoryless lander): also the next memory."""
+    """The fused latent (..., width) of a (batched) `nest_landing` observation and the lander's memory (what the
+    previous decision left, `agents.lander_inference.remembered`: zeros at an episode's first, (..., 0) without one)."""
     with jax.default_matmul_precision("highest"):
         return lander_latent(encoder_weights(params, nav_mean, nav_std), obs, memory, config.spec, jnp)
 
 
 def heads(params: Params, z: Array, privileged: Array) -> tuple[Array, Array, Array]:
-    """(action logits (..., A), value (...), aux (..., AUX_OUTPUTS)) from the latent and the normalised truth."""
+    """(action logits (..., A), value (...), aux (..., `FusionConfig.aux_outputs`)) from the latent and the
+    normalised truth."""
     with jax.default_matmul_precision("highest"):
         logits = policy_head(params["encoder"], z, jnp)
         value = mlp_apply(params["value"], jnp.concatenate([z, privileged], axis=-1), "silu")[..., 0]

@@ -42,8 +42,8 @@ from brax.envs.base import Env, State
 
 from agents.core import normalizer
 from agents.core.loop import masked_sum, ratio, seeded_init
-from agents.sac.replay import ReplayBuffer, Transition, insert, replay_init, sample
 from agents.sac.learner import SACConfig, TrainState, explore_action, sac_init, sac_update
+from agents.sac.replay import ReplayBuffer, Transition, insert, replay_init, sample
 
 Array = jax.Array
 PyTree = Any
