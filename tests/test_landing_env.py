@@ -24,6 +24,7 @@ from nest_mjx.control.landers import (
     ACTION_IDS, DEAD_RECKON_S, FAST_BEYOND, full_view_height, guidance, marker_offset, scripted_lander, sensor_lander,
     sensor_lander_init, vessel_offset,
 )
+from nest_mjx.envs.autoreset import LandingAutoReset
 from nest_mjx.envs.landing import LANDED_BONUS, OFFSET_WEIGHT, TOUCHDOWN_WEIGHT, NestLandingEnv, approach_potential, landing_reward
 from nest_mjx.rendering import RENDER_SUITES, RenderConfig, RenderSuite
 from nest_mjx.rotations import rpy_from_quat
@@ -106,6 +107,32 @@ def test_reset_and_step_shapes_and_dtypes_under_jit(env, episode):
         assert np.all(np.asarray(state.info["task_version"]) == SHORT.version)
     assert env.action_size == 14
     assert not np.any(np.asarray(after_one.info["nonfinite"]))
+
+
+def test_a_non_finite_env_waits_blanked_for_a_fresh_sea_and_the_others_carry_on(env, episode):
+    """LandingAutoReset's step holds no reset: a non-finite env stays done and blanked, every step of it flagged (the
+    trainer leaves those out and counts them); `reset_broken` (between epochs) puts it on a fresh sea and leaves the
+    healthy envs bit for bit as they were. (On the episode's first states: no reset of its own to compile.)"""
+    batched = LandingAutoReset(env)
+    step, repair = (jax.jit(f, compiler_options=CHEAP_COMPILE) for f in (batched.step, batched.reset_broken))
+    state, n = episode[0], LANDERS + 1
+    sim = state.pipeline_state.sim
+    poisoned = sim._replace(data=sim.data.replace(qvel=sim.data.qvel.at[1].set(jnp.nan)))
+    state = state.replace(pipeline_state=state.pipeline_state._replace(sim=poisoned))
+    broken = np.arange(n) == 1
+    for _ in range(2):
+        state = step(state, jnp.full(n, ACTION_IDS["hold"], jnp.int32))
+        assert np.array_equal(np.asarray(state.info["ended"]["nonfinite"]), broken)
+        assert np.array_equal(np.asarray(state.done), broken.astype(np.float32))
+        assert not np.any(np.asarray(state.obs["rgb"][1]))  # blanked
+    repaired = repair(state)
+    assert not np.any(np.asarray(repaired.info["nonfinite"])) and not np.any(np.asarray(repaired.done))
+    assert np.all(np.isfinite(np.asarray(repaired.pipeline_state.sim.data.qvel)))
+    directions = [np.asarray(s.pipeline_state.sim.sea.wind_direction) for s in (state, repaired)]
+    assert np.array_equal(directions[0] != directions[1], broken)  # env 1 on a fresh sea, the others on theirs
+    for before, after in zip(jax.tree.leaves(state), jax.tree.leaves(repaired)):
+        if np.ndim(before) and np.shape(before)[0] == n:
+            np.testing.assert_array_equal(np.asarray(after)[~broken], np.asarray(before)[~broken])
 
 
 def test_the_observation_carries_no_truth(env, episode):

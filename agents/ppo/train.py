@@ -7,7 +7,8 @@ PPO loss (`agents.ppo.loss`). Checkpoints are `agents.core.checkpoint`'s, exact 
 
 Env contract (`nest_mjx.envs.autoreset.LandingAutoReset` around a `NestLandingEnv`
 keeps it): batched over B = num_envs, discrete actions (B,) int, episodes that end by
-themselves (done: terminal, no time-limit truncation), finished envs restarted; per env,
+themselves (done: terminal, no time-limit truncation), finished envs restarted, and one whose
+physics went non-finite held blanked and done until `reset_broken(state)` (before the next epoch); per env,
 `info["truth"]` (`pad_offset`, `rel_vel`, `pad_vel`, `distance`), `info["time"]`,
 `info["pad_rays"]` (3,) and `info["teacher"]` (an action id of a privileged teacher) of
 the observed state, which feed the critic, the teacher term and the auxiliary targets
@@ -118,7 +119,8 @@ EpochFn = Callable[[LoopState], tuple[LoopState, Metrics]]
 
 
 def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
-    """(init_fn, epoch_fn): init_fn(key) -> LoopState; jitted epoch_fn(state) -> (state, metrics) (donates its argument)."""
+    """(init_fn, epoch_fn): init_fn(key) -> LoopState; epoch_fn(state) -> (state, metrics), one jitted epoch (donates
+    its argument)."""
     cfg = config.ppo
     n = config.num_envs
 
@@ -229,7 +231,18 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
         }
         return ls, metrics
 
-    return seeded_init(init, config.seed), jax.jit(epoch, donate_argnums=0)
+    epoch_jit = jax.jit(epoch, donate_argnums=0)
+    # compiled on first need only: a non-finite physics state is rare, and a reset is a second simulator in a program
+    reset_broken = jax.jit(lambda ls: ls._replace(env_state=env.reset_broken(ls.env_state)), donate_argnums=0)
+
+    def epoch_fn(ls: LoopState) -> tuple[LoopState, Metrics]:
+        """One epoch (one jitted program), after a fresh sea for every env whose physics went non-finite in the last
+        one (it waited, blanked, its steps left out and counted); donates its argument."""
+        if bool(jnp.any(ls.env_state.info["nonfinite"])):  # the last epoch has ended: its metrics were read
+            ls = reset_broken(ls)
+        return epoch_jit(ls)
+
+    return seeded_init(init, config.seed), epoch_fn
 
 
 def lander_weights(ls: LoopState) -> dict[str, Array]:

@@ -6,7 +6,11 @@ episode's true last observation in `info["last_obs"]`, and skips the reset compu
 entirely on steps where no env finished.
 
 `LandingAutoReset` restarts `nest_landing` for training: a finished landing relaunches
-on the sea that is running (no warm-up to pay again), a non-finite one resets onto a fresh sea.
+on the sea that is running (no warm-up to pay again); a non-finite one waits, blanked and
+done, for `reset_broken`, which resets it onto a fresh sea between the trainer's epochs. So
+the step's program holds no reset (a fresh sea, the hull settled, the warm-up: a second copy
+of the simulator), which had made the lander's epoch nearly twice the program to compile
+(`bench/lander_compile.py`; BENCHMARKS.md, "The lander's compile").
 
 `HoldDecided` flies `nest_landing` to a fixed horizon, each env held as it ended (a lander's greedy flights).
 
@@ -94,8 +98,9 @@ class LandingAutoReset(Wrapper):
 
     After every batched step, `info["ended"]` holds that step's `ENDED_KEYS` (and `landed`) before any
     restart (the episode statistics and the trainer's validity read them), then every
-    finished env restarts with a fresh key: relaunched on its running sea, or reset on a
-    fresh one where its physics went non-finite. The step's reward and done are kept.
+    finished env relaunches with a fresh key on its running sea; one whose physics went
+    non-finite stays blanked and done (`NestLandingEnv.relaunch`) until `reset_broken`. The
+    step's reward and done are kept.
     """
 
     def reset(self, rng: jax.Array) -> State:
@@ -107,14 +112,22 @@ class LandingAutoReset(Wrapper):
         ended = _ended(state)
 
         def restart(state: State) -> State:
-            keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
-            new = jax.vmap(self.env.relaunch)(state, keys)
-            broken = state.info["nonfinite"]
-            new = jax.lax.cond(jnp.any(broken), lambda: where_envs(broken, jax.vmap(self.env.reset)(keys), new), lambda: new)
+            new = jax.vmap(self.env.relaunch)(state, _next_keys(state))
             return where_envs(state.done > 0, new.replace(metrics=state.metrics, reward=state.reward, done=state.done), state)
 
         state = jax.lax.cond(jnp.any(state.done > 0), restart, lambda s: s, state)
         return state.replace(info=state.info | {"ended": ended})
+
+    def reset_broken(self, state: State) -> State:
+        """Every env whose physics went non-finite reset onto a fresh sea (a fresh key), the others as they are."""
+        fresh = jax.vmap(self.env.reset)(_next_keys(state))
+        fresh = fresh.replace(info=fresh.info | {"ended": state.info["ended"]})
+        return where_envs(state.info["nonfinite"], fresh, state)
+
+
+def _next_keys(state: State) -> jax.Array:
+    """(B,) keys for the batch's restarts, from each env's own."""
+    return jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"])
 
 
 class HoldDecided(Wrapper):
