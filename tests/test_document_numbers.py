@@ -1091,3 +1091,14 @@ def test_the_forced_out_modality_rows_are_their_records(modality: str, label: st
     triple = r" / ".join([NUMBER] * 3)
     _check("BENCHMARKS.md", rf"\| {re.escape(label)} \| {triple} \| crashed_touchdown {triple}",
            [seas[s]["success"]["landed"] for s in PRESETS] + [seas[s]["outcomes"]["crashed_touchdown"] for s in PRESETS])
+
+
+def test_the_lander_compile_figures_are_the_records() -> None:
+    """BENCHMARKS' before / after compile of the lander's epoch (CPU) is what bench/lander_compile.py wrote."""
+    records = [json.loads((ROOT / "bench/results/cpu-lander-compile" / f"{name}.json").read_text())
+               for name in ("before", "after")]
+    assert all((r["envs"], r["sea"], r["memory"], r["device"]) == (16, "rough", "off", "cpu") for r in records)
+    _check("BENCHMARKS.md", rf"The epoch's XLA compile went from {NUMBER} s to {NUMBER} s",
+           [r["epoch_compile_s"] for r in records])
+    _check("README.md", rf"so it compiles in {NUMBER} % less time",
+           [100 * (1 - records[1]["epoch_compile_s"] / records[0]["epoch_compile_s"])])
