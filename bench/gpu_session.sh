@@ -88,7 +88,7 @@ for stage in $stages; do
         landerrun)  # issue 14: a lander trained as the shipped one (weights/README.md) plus LANDER_FLAGS (e.g. "--memory
             # frames") to its last epoch, in the ignored runs/lander_run: each call on one warm machine resumes it from
             # its checkpoint (every 30 s), so give every call the whole 600 s; once its checkpoint says finished,
-            # MISSION_TRIALS (default 1000) trials per sea state on the SAC deck (H100: ~255-300 s; H200: slower)
+            # MISSION_TRIALS (default 1000) trials per sea state on the SAC deck, in a call of their own
             run=runs/lander_run
             finished() { python3 -c "import sys; from agents.core.checkpoint import checkpoint_extra as e; \
 sys.exit(0 if e('$run/checkpoint.npz').get('finished') else 1)" 2>/dev/null; }

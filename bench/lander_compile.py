@@ -22,13 +22,13 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import jax  # noqa: E402
 
-from train import MEMORY_FLAGS, lander_recipe  # noqa: E402
+from train import MEMORY_FLAGS, SHIPPED_STABILISER, lander_recipe  # noqa: E402
 
 
 def measure(envs: int, sea: str, memory: str) -> dict:
     """Seconds for the initial state and each of the first three epochs, and the epoch's compile (first - median)."""
-    settings = {"sea": sea, "envs": envs, "steps": 3 * envs * 16, "seed": 0, "stabiliser": "weights/stabiliser.npz",
-                "suite": "degraded", "memory": memory}
+    settings = {"sea": sea, "envs": envs, "steps": 3 * envs * 16,  # three epochs of the recipe's 16-decision rollouts
+                "seed": 0, "stabiliser": SHIPPED_STABILISER, "suite": "degraded", "memory": memory}
     recipe = lander_recipe(settings)
     tick = time.perf_counter()
     state = jax.block_until_ready(recipe.init_fn())

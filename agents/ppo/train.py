@@ -238,7 +238,7 @@ def make_train(env: Env, config: PPOTrainConfig) -> tuple[InitFn, EpochFn]:
     def epoch_fn(ls: LoopState) -> tuple[LoopState, Metrics]:
         """One epoch (one jitted program), after a fresh sea for every env whose physics went non-finite in the last
         one (it waited, blanked, its steps left out and counted); donates its argument."""
-        if bool(jnp.any(ls.env_state.info["nonfinite"])):  # the last epoch has ended: its metrics were read
+        if bool(jnp.any(ls.env_state.info["nonfinite"])):  # waits for the last epoch (train.py has read its metrics)
             ls = reset_broken(ls)
         return epoch_jit(ls)
 
